@@ -1,0 +1,285 @@
+"""Composite Bézier curves on a manifold: De Casteljau, its adjoint, and the C¹ layout.
+
+The curve is evaluated by the De Casteljau algorithm with geodesics (paper,
+eq. (3)); the *tree* of intermediate points is kept so that the backward pass
+(paper, Theorem 7 and section 4.2) can push a cotangent at ``B(t)`` back to the
+control points through the adjoint differentials of every geodesic in it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .manifolds.base import Array, Manifold
+
+
+def validate_knots(knots: ArrayLike, name: str = "knots") -> Array:
+    """Finite, strictly increasing 1-D array of at least two times, or ``ValueError``."""
+    try:
+        knots = np.asarray(knots, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a 1-D array of numbers") from None
+    if knots.ndim != 1 or knots.size < 2:
+        raise ValueError(f"{name} must be a 1-D array of at least 2 times, got shape {knots.shape}")
+    if not np.all(np.isfinite(knots)):
+        raise ValueError(f"{name} contain NaN or inf")
+    steps = np.diff(knots)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0))
+        kind = "duplicate" if steps[i] == 0 else "decreasing"
+        raise ValueError(
+            f"{name} must be strictly increasing: {name}[{i}] = {knots[i]:g} and "
+            f"{name}[{i + 1}] = {knots[i + 1]:g} are {kind}"
+        )
+    return knots
+
+
+def locate(knots: Array, t: ArrayLike) -> tuple[Array, Array]:
+    """Segment index and local parameter ``u = (t - t_i)/h_i`` of each time ``t``.
+
+    Segment ``i`` covers ``[t_i, t_{i+1}]``; a time on an interior knot goes to
+    the segment on its right (both give the same point, ``p_i``).  Times outside
+    ``[t_0, t_n]`` go to the first or last segment, with ``u`` outside [0, 1].
+    """
+    t = np.asarray(t, dtype=float)
+    segment = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+    u = (t - knots[segment]) / (knots[segment + 1] - knots[segment])
+    return segment, u
+
+
+def de_casteljau(manifold: Manifold, control: Array, u: ArrayLike) -> list[Array]:
+    r"""De Casteljau's algorithm with geodesics, batched over curves.
+
+    ``control`` has shape ``(S, K+1, *point_shape)`` (one Bézier curve of degree
+    ``K`` per evaluation) and ``u`` shape ``(S,)``.  Returns the levels
+    :math:`x^{[0]}, \dots, x^{[K]}` of eq. (3),
+    :math:`x_i^{[k]} = g(u; x_i^{[k-1]}, x_{i+1}^{[k-1]})`, level ``k`` of shape
+    ``(S, K+1-k, *point_shape)``; the curve points are ``levels[-1][:, 0]``.
+    """
+    u = np.asarray(u, dtype=float)[:, None]
+    levels = [control]
+    for _ in range(control.shape[1] - 1):
+        level = levels[-1]
+        levels.append(manifold.geodesic(level[:, :-1], level[:, 1:], u))
+    return levels
+
+
+def de_casteljau_adjoint(
+    manifold: Manifold, levels: Sequence[Array], u: ArrayLike, cotangent: Array
+) -> Array:
+    r"""Backward pass through the De Casteljau tree (paper, Theorem 7, section 4.2).
+
+    ``cotangent`` (shape ``(S, *point_shape)``) is a gradient at the curve points
+    ``levels[-1][:, 0]``.  Every geodesic :math:`g(u; a, b)` of the tree sends the
+    cotangent at its point to ``a`` and ``b`` through the adjoint differentials
+    :math:`(D_a g)^*` and :math:`(D_b g)^*`; the contributions that meet at a
+    point are summed.  Returns the gradient with respect to the control points,
+    shape ``(S, K+1, *point_shape)``.
+    """
+    u = np.asarray(u, dtype=float)[:, None]
+    w = cotangent[:, None]
+    for level in reversed(levels[:-1]):
+        w_start, w_end = manifold.adjoint_geodesic(level[:, :-1], level[:, 1:], u, w)
+        w = np.zeros(level.shape)
+        w[:, :-1] += w_start
+        w[:, 1:] += w_end
+    return w
+
+
+def sum_by_segment(values: Array, segment: Array, n_segments: int) -> Array:
+    """Sum per-evaluation arrays ``(S, ...)`` into per-segment arrays ``(n, ...)``."""
+    out = np.zeros((n_segments, *values.shape[1:]))
+    np.add.at(out, segment, values)
+    return out
+
+
+class BezierCurve:
+    r"""A composite Bézier curve :math:`\mathbf B: [t_0, t_n] \to \mathcal M` (paper, eq. (2)).
+
+    Parameters
+    ----------
+    manifold : Manifold
+        Where the curve lives.
+    control_points : array_like, shape ``(n_segments, degree + 1, *point_shape)``
+        Control points :math:`b^i_0, \dots, b^i_K` of each segment.  Consecutive
+        segments must share their junction point, :math:`b^{i-1}_K = b^i_0`.
+    knots : array_like, shape ``(n_segments + 1,)``, optional
+        Increasing times :math:`t_0 < \dots < t_n`; default ``0, 1, …, n``.
+
+    Segment ``i`` is evaluated on :math:`[t_i, t_{i+1}]` at the local parameter
+    :math:`u = (t - t_i)/h_i`, :math:`h_i = t_{i+1} - t_i`, by De Casteljau with
+    geodesics.  Calling the curve with times of shape ``(m,)`` returns points of
+    shape ``(m, *point_shape)``; a scalar time returns one point.
+    """
+
+    def __init__(self, manifold: Manifold, control_points: ArrayLike, knots: ArrayLike | None = None):
+        control = np.asarray(control_points, dtype=float)
+        nd = manifold.ndim
+        if control.ndim != nd + 2 or control.shape[2:] != manifold.point_shape:
+            raise ValueError(
+                "control_points must have shape (n_segments, degree + 1, *point_shape) = "
+                f"(n, K + 1, {', '.join(map(str, manifold.point_shape))}), got {control.shape}"
+            )
+        if control.shape[1] < 2:
+            raise ValueError("each segment needs at least 2 control points (degree ≥ 1)")
+        manifold.check_point(control)
+        n = control.shape[0]
+        knots = np.arange(n + 1.0) if knots is None else validate_knots(knots)
+        if knots.shape != (n + 1,):
+            raise ValueError(f"knots must have length n_segments + 1 = {n + 1}, got {knots.size}")
+        gap = np.max(manifold.dist(control[:-1, -1], control[1:, 0]), initial=0.0)
+        if gap > 1e-8:
+            raise ValueError(
+                f"segments do not join: last and first control points of consecutive "
+                f"segments differ by up to {gap:.3g}"
+            )
+        self.manifold = manifold
+        self.control_points = control
+        self.knots = knots
+
+    @property
+    def degree(self) -> int:
+        """Degree ``K`` of every segment."""
+        return self.control_points.shape[1] - 1
+
+    @property
+    def n_segments(self) -> int:
+        """Number of Bézier segments."""
+        return self.control_points.shape[0]
+
+    @property
+    def domain(self) -> tuple[float, float]:
+        """The interval :math:`[t_0, t_n]`."""
+        return float(self.knots[0]), float(self.knots[-1])
+
+    def __call__(self, t: ArrayLike, extrapolate: bool = False) -> Array:
+        """Evaluate the curve at times ``t`` (outside the domain only with ``extrapolate``)."""
+        t = np.asarray(t, dtype=float)
+        scalar = t.ndim == 0
+        t = np.atleast_1d(t).ravel()
+        if not np.all(np.isfinite(t)):
+            raise ValueError("evaluation times contain NaN or inf")
+        lo, hi = self.domain
+        slack = 1e-12 * max(1.0, hi - lo)
+        if not extrapolate and (np.any(t < lo - slack) or np.any(t > hi + slack)):
+            raise ValueError(
+                f"times must lie in the curve's domain [{lo:g}, {hi:g}] "
+                "(pass extrapolate=True to continue the end segments)"
+            )
+        segment, u = locate(self.knots, t)
+        points = de_casteljau(self.manifold, self.control_points[segment], u)[-1][:, 0]
+        return points[0] if scalar else points
+
+    def sample(self, n: int = 201) -> tuple[Array, Array]:
+        """``n`` equispaced times over the domain and the curve's points there."""
+        t = np.linspace(*self.domain, int(n))
+        return t, self(t)
+
+    def junctions(self) -> Array:
+        """The junction points :math:`p_0, \\dots, p_n`, shape ``(n + 1, *point_shape)``."""
+        return np.concatenate([self.control_points[:, 0], self.control_points[-1:, -1]])
+
+    def __repr__(self) -> str:
+        return (
+            f"BezierCurve({self.manifold!r}, degree={self.degree}, "
+            f"n_segments={self.n_segments}, domain={self.domain})"
+        )
+
+
+class C1Layout:
+    r"""The free control points of a C¹ composite Bézier curve, and the maps to all of them.
+
+    Fitting (paper, eq. (21)) frees, in this order,
+    :math:`(p_0, b^0_1, \dots, b^0_{K-1}, p_1, b^1_2, \dots, b^1_{K-1}, p_2, \dots, p_n)`:
+    :math:`M = n(K-1) + 2` points.  Interpolation fixes the junctions
+    :math:`p_i` to given points and frees the other :math:`M' = n(K-2) + 1`.
+    The first inner point of every later segment is determined by the C¹
+    condition (eq. (15), for unequal segment lengths)
+
+    .. math:: b^i_1 = b_i^+ = g\big(1 + h_i/h_{i-1};\; b_i^-, p_i\big),
+        \qquad b_i^- = b^{i-1}_{K-1},
+
+    which makes :math:`\log_{p_i} b_i^+ = -(h_i/h_{i-1}) \log_{p_i} b_i^-`, i.e. equal
+    one-sided derivatives :math:`K\log_{p_i} b_i^\pm / h`.  For ``K = 2``,
+    :math:`b_i^-` is itself determined, so the map is a chain over the junctions.
+    """
+
+    def __init__(self, knots: Array, degree: int, interpolation: bool):
+        self.knots = knots
+        self.degree = K = int(degree)
+        self.interpolation = bool(interpolation)
+        self.n_segments = n = len(knots) - 1
+        h = np.diff(knots)
+        self.extrapolation = 1.0 + h[1:] / h[:-1]  # the C¹ map's geodesic time, per junction
+        self.n_free = n * (K - 2) + 1 if interpolation else n * (K - 1) + 2
+        # index of each control point in [free points, fixed junctions]; -1 = given by C¹
+        source = np.full((n, K + 1), -1, dtype=int)
+        junction = np.empty(n + 1, dtype=int)
+        count = 0
+        if interpolation:
+            junction[:] = self.n_free + np.arange(n + 1)
+        else:
+            junction[0] = count
+            count += 1
+        for i in range(n):
+            source[i, 0] = junction[i]
+            for j in range(1 if i == 0 else 2, K):
+                source[i, j] = count
+                count += 1
+            if not interpolation:
+                junction[i + 1] = count
+                count += 1
+            source[i, K] = junction[i + 1]
+        assert count == self.n_free
+        self.source = source
+        self.junction_index = junction
+        self.stored = source >= 0
+
+    def control_points(self, manifold: Manifold, free: Array, junctions: Array | None) -> Array:
+        """All control points ``(n, K+1, *point_shape)`` from the free ones (and fixed junctions)."""
+        points = free if junctions is None else np.concatenate([free, junctions])
+        control = points[np.where(self.stored, self.source, 0)]
+        if self.n_segments > 1:
+            K, tau = self.degree, self.extrapolation
+            if K >= 3:  # b_i^- are free: all junctions at once
+                control[1:, 1] = manifold.geodesic(control[:-1, K - 1], control[1:, 0], tau)
+            else:  # K = 2: b_i^- = b^{i-1}_1 was itself produced by the previous junction
+                for i in range(1, self.n_segments):
+                    control[i, 1] = manifold.geodesic(control[i - 1, 1], control[i, 0], tau[i - 1])
+        return control
+
+    def adjoint(self, manifold: Manifold, control: Array, grad_control: Array) -> Array:
+        """Gradient w.r.t. the free points from the gradient w.r.t. all control points.
+
+        The C¹ map is the outermost chain rule: the cotangent at
+        :math:`b_i^+` is sent to :math:`b_i^-` and :math:`p_i` by the adjoint
+        differentials of :math:`g(1 + h_i/h_{i-1}; b_i^-, p_i)` (paper, end of 4.2).
+        """
+        grad = np.array(grad_control)
+        if self.n_segments > 1:
+            K, tau = self.degree, self.extrapolation
+            if K >= 3:
+                w_minus, w_p = manifold.adjoint_geodesic(
+                    control[:-1, K - 1], control[1:, 0], tau, grad[1:, 1]
+                )
+                grad[:-1, K - 1] += w_minus
+                grad[1:, 0] += w_p
+            else:
+                for i in range(self.n_segments - 1, 0, -1):
+                    w_minus, w_p = manifold.adjoint_geodesic(
+                        control[i - 1, 1], control[i, 0], tau[i - 1], grad[i, 1]
+                    )
+                    grad[i - 1, 1] += w_minus
+                    grad[i, 0] += w_p
+        total = np.zeros((self.n_free + self.n_segments + 1, *grad.shape[2:]))
+        np.add.at(total, self.source[self.stored], grad[self.stored])
+        return total[: self.n_free]
+
+    def free_points(self, control: Array) -> Array:
+        """The free points of a full set of control points (the inverse of :meth:`control_points`)."""
+        points = np.zeros((self.n_free + self.n_segments + 1, *control.shape[2:]))
+        points[self.source[self.stored]] = control[self.stored]
+        return points[: self.n_free]

@@ -1,0 +1,201 @@
+"""The manifold interface every algorithm in casteljau is written against.
+
+Points are arrays of shape ``point_shape``; every method is batched over any
+number of leading axes, so a stack of points has shape ``(..., *point_shape)``.
+Tangent vectors have the shape of points.  Nothing outside ``casteljau.manifolds``
+may know which manifold it is working on.
+
+A manifold supplies five pieces of geometry (``exp``, ``log``, ``inner``,
+``transport_direction`` and ``jacobi_scale``); the geodesic, the distance, the
+transport between two points and -- the one place where curvature enters --
+the adjoint differentials of a geodesic (paper, section 4.2) are written once,
+here, in terms of them.  A manifold may override any of them with a faster
+closed form.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Array = NDArray[np.float64]
+
+
+def beta_weight(kappa: Array, s: ArrayLike) -> Array:
+    r"""Jacobi-field weight of one curvature eigen-direction (paper, eq. (11)).
+
+    For a geodesic of length :math:`L` and an eigenvalue :math:`\kappa` of the
+    curvature operator :math:`R(\cdot, \dot g)\dot g` (unit speed), let
+    :math:`K = \kappa L^2` (the eigenvalue for the speed-:math:`L` velocity).
+    The weight of the Jacobi field vanishing at the far end, at the fraction
+    ``s`` of the way from that far end, is
+
+    .. math::
+
+        \beta(K, s) = \begin{cases}
+            \sin(\sqrt{K}\,s) / \sin(\sqrt{K})    & K > 0, \\
+            s                                        & K = 0, \\
+            \sinh(\sqrt{-K}\,s) / \sinh(\sqrt{-K}) & K < 0.
+        \end{cases}
+
+    The start-point differential of :math:`g(t; x, y)` uses ``s = 1 - t``, the
+    end-point differential ``s = t``.  ``s`` may lie outside [0, 1]
+    (extrapolation, e.g. the C¹ map at ``t = 2``).  Small :math:`|K|` use the
+    series :math:`s\,(1 - K (s^2 - 1)/6)`, so coincident points give the
+    Euclidean weight ``s`` and never NaN.
+    """
+    kappa = np.asarray(kappa, dtype=float)
+    s = np.asarray(s, dtype=float)
+    small = np.abs(kappa) < 1e-8
+    root = np.sqrt(np.abs(np.where(small, 1.0, kappa)))
+    with np.errstate(over="ignore", invalid="ignore"):
+        positive = np.sin(root * s) / np.sin(root)
+        negative = np.sinh(root * s) / np.sinh(root)
+    series = s * (1.0 - kappa * (s * s - 1.0) / 6.0)
+    return np.where(small, series, np.where(kappa > 0, positive, negative))
+
+
+class Manifold(ABC):
+    """A Riemannian manifold, batched over leading axes.
+
+    Subclasses set ``point_shape`` and ``dim`` and implement ``exp``, ``log``,
+    ``inner``, ``transport_direction``, ``jacobi_scale``, ``check_point``,
+    ``project``, ``to_tangent`` and ``random_point``.
+    """
+
+    point_shape: tuple[int, ...]
+    dim: int
+
+    # -- geometry a manifold must supply --------------------------------------
+
+    @abstractmethod
+    def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
+        """Exponential map :math:`\\exp_x v`."""
+
+    @abstractmethod
+    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
+        """Logarithmic map :math:`\\log_x y`; raises ``ValueError`` where it is undefined."""
+
+    @abstractmethod
+    def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
+        """Riemannian inner product :math:`\\langle u, v\\rangle_x`, one value per point."""
+
+    @abstractmethod
+    def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
+        """Parallel transport of ``w`` along :math:`s \\mapsto \\exp_x(s v)`, s from 0 to 1."""
+
+    @abstractmethod
+    def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
+        r"""Apply the Jacobi weights to ``w`` in the curvature eigenbasis.
+
+        With :math:`\{\xi_\ell\}` an orthonormal eigenbasis of :math:`T_x\mathcal M` for
+        :math:`R(\cdot, v)v` with eigenvalues :math:`K_\ell`, return
+        :math:`\sum_\ell \beta(K_\ell, s)\langle w, \xi_\ell\rangle_x\,\xi_\ell`
+        (see :func:`beta_weight`).  ``s`` is broadcast against the batch shape.
+        """
+
+    @abstractmethod
+    def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
+        """Return ``x`` as a float array, or raise ``ValueError`` saying why it is not a point."""
+
+    @abstractmethod
+    def project(self, x: ArrayLike) -> Array:
+        """The nearest point of the manifold to an ambient array."""
+
+    @abstractmethod
+    def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
+        """Orthogonal projection of an ambient array onto :math:`T_x\\mathcal M`."""
+
+    @abstractmethod
+    def random_point(self, rng: np.random.Generator, size: int | tuple[int, ...] = ()) -> Array:
+        """Random points, shape ``(*size, *point_shape)``."""
+
+    # -- derived, written once -------------------------------------------------
+
+    @property
+    def ndim(self) -> int:
+        """Number of trailing axes a point occupies."""
+        return len(self.point_shape)
+
+    def batch_shape(self, x: ArrayLike) -> tuple[int, ...]:
+        """Leading (batch) axes of a stack of points."""
+        shape = np.shape(x)
+        return shape[: len(shape) - self.ndim]
+
+    def expand(self, t: ArrayLike) -> Array:
+        """Append ``ndim`` singleton axes so a per-point scalar broadcasts against points."""
+        t = np.asarray(t, dtype=float)
+        return t.reshape(t.shape + (1,) * self.ndim)
+
+    def norm(self, x: ArrayLike, v: ArrayLike) -> Array:
+        """Norm :math:`\\|v\\|_x`."""
+        return np.sqrt(np.maximum(self.inner(x, v, v), 0.0))
+
+    def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
+        """Geodesic distance :math:`d(x, y) = \\|\\log_x y\\|_x`."""
+        return self.norm(x, self.log(x, y))
+
+    def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        """Point :math:`g(t; x, y) = \\exp_x(t \\log_x y)`; ``t`` any real, broadcast per point."""
+        return self.exp(x, self.expand(t) * self.log(x, y))
+
+    def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        """Parallel transport of ``w`` from :math:`T_x` to :math:`T_y` along the shortest geodesic."""
+        return self.transport_direction(x, self.log(x, y), w)
+
+    def zero_vector(self, x: ArrayLike) -> Array:
+        """The zero tangent vector at ``x``."""
+        return np.zeros(np.shape(x))
+
+    def random_tangent(self, x: ArrayLike, rng: np.random.Generator) -> Array:
+        """A random tangent vector at ``x`` (Gaussian in the ambient space, projected)."""
+        x = np.asarray(x, dtype=float)
+        return self.to_tangent(x, rng.standard_normal(x.shape))
+
+    def adjoint_geodesic(
+        self, x: ArrayLike, y: ArrayLike, t: ArrayLike, w: ArrayLike
+    ) -> tuple[Array, Array]:
+        r"""Adjoint differentials of :math:`t \mapsto g(t; x, y)` applied to ``w``.
+
+        ``w`` is a tangent vector at :math:`g(t; x, y)`.  Returns
+        :math:`\big((D_x g(t))^*[w],\,(D_y g(t))^*[w]\big)`, tangent at ``x`` and ``y``
+        (paper, section 4.2): the cotangent is parallel-transported back to the
+        end point along the geodesic, split along the eigenbasis of the curvature
+        operator, each component scaled by its Jacobi weight (eq. (11)) --
+        :math:`\beta(K, 1-t)` for ``x`` and :math:`\beta(K, t)` for ``y`` -- and summed.
+        Valid for every real ``t``, including extrapolation ``t > 1``.
+        """
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        t = np.asarray(t, dtype=float)
+        v = self.log(x, y)
+        tv = self.expand(t) * v
+        p = self.exp(x, tv)
+        velocity_p = self.transport_direction(x, tv, v)  # g'(t), tangent at p
+        velocity_y = self.transport_direction(x, v, v)  # g'(1) = -log_y x
+        w_at_x = self.transport_direction(p, -self.expand(t) * velocity_p, w)
+        w_at_y = self.transport_direction(p, self.expand(1.0 - t) * velocity_p, w)
+        w_x = self.jacobi_scale(x, v, w_at_x, 1.0 - t)
+        w_y = self.jacobi_scale(y, velocity_y, w_at_y, t)
+        return w_x, w_y
+
+    # -- shared input checks -----------------------------------------------------
+
+    def _as_points(self, x: ArrayLike) -> Array:
+        """Float array with the right trailing shape and only finite entries."""
+        try:
+            x = np.asarray(x, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{self!r}: points must be numeric arrays ({err})") from None
+        if x.shape[x.ndim - self.ndim :] != self.point_shape or x.ndim < self.ndim:
+            raise ValueError(
+                f"{self!r}: points must have trailing shape {self.point_shape}, got {x.shape}"
+            )
+        if not np.all(np.isfinite(x)):
+            raise ValueError(f"{self!r}: points contain NaN or inf")
+        return x
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"

@@ -1,0 +1,74 @@
+"""Euclidean space ℝⁿ: the flat case, where De Casteljau is the classical one."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .base import Array, Manifold
+
+
+class Euclidean(Manifold):
+    """Euclidean space ℝⁿ (points of shape ``(n,)``), or of any ``shape``.
+
+    Geodesics are straight lines, :math:`g(t; x, y) = x + t (y - x)`, the
+    curvature vanishes and the adjoint differentials are :math:`(1-t) w` and
+    :math:`t w`.
+    """
+
+    def __init__(self, n: int = 3, *, shape: tuple[int, ...] | None = None):
+        shape = (int(n),) if shape is None else tuple(int(s) for s in shape)
+        if any(s < 1 for s in shape):
+            raise ValueError(f"Euclidean: dimensions must be positive, got {shape}")
+        self.point_shape = shape
+        self.dim = int(np.prod(shape))
+
+    def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
+        return np.asarray(x, dtype=float) + v
+
+    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
+        return np.asarray(y, dtype=float) - x
+
+    def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
+        axes = tuple(range(-self.ndim, 0))
+        return np.sum(np.asarray(u) * v, axis=axes)
+
+    def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
+        d = np.asarray(y, dtype=float) - x
+        return np.sqrt(np.sum(d * d, axis=tuple(range(-self.ndim, 0))))
+
+    def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        return x + self.expand(t) * (np.asarray(y) - x)
+
+    def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
+        return np.array(w, dtype=float)
+
+    def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        return np.array(w, dtype=float)
+
+    def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
+        return self.expand(s) * w
+
+    def adjoint_geodesic(self, x, y, t, w):
+        w = np.asarray(w, dtype=float)
+        t = self.expand(t)
+        return (1.0 - t) * w, t * w
+
+    def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
+        return self._as_points(x)
+
+    def project(self, x: ArrayLike) -> Array:
+        return np.array(x, dtype=float)
+
+    def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
+        return np.array(v, dtype=float)
+
+    def random_point(self, rng: np.random.Generator, size=()) -> Array:
+        size = (size,) if np.isscalar(size) else tuple(size)
+        return rng.standard_normal(size + self.point_shape)
+
+    def __repr__(self) -> str:
+        if len(self.point_shape) == 1:
+            return f"Euclidean({self.point_shape[0]})"
+        return f"Euclidean(shape={self.point_shape})"

@@ -1,0 +1,75 @@
+"""The power manifold Mᵏ: k points of one manifold, the space solvers work on."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .base import Array, Manifold
+
+
+class Power(Manifold):
+    r"""The product :math:`\mathcal M^k` of ``k`` copies of one manifold.
+
+    A point is an array of shape ``(k, *M.point_shape)``.  Every map acts
+    point-wise (the base manifold is already batched); the metric is the sum,
+    :math:`\langle u, v\rangle = \sum_i \langle u_i, v_i\rangle_{x_i}`, so
+    :math:`d(x, y)^2 = \sum_i d(x_i, y_i)^2`.  The free control points of a
+    composite Bézier curve live here (paper, section 4.1).
+    """
+
+    def __init__(self, base: Manifold, k: int):
+        if int(k) < 1:
+            raise ValueError(f"Power: need at least one factor, got {k}")
+        self.base = base
+        self.k = int(k)
+        self.point_shape = (self.k, *base.point_shape)
+        self.dim = self.k * base.dim
+
+    def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
+        return self.base.exp(x, v)
+
+    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
+        return self.base.log(x, y)
+
+    def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
+        return np.sum(self.base.inner(x, u, v), axis=-1)
+
+    def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
+        return np.sqrt(np.sum(self.base.dist(x, y) ** 2, axis=-1))
+
+    def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        return self.base.geodesic(x, y, np.asarray(t, dtype=float)[..., None])
+
+    def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
+        return self.base.transport_direction(x, v, w)
+
+    def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        return self.base.transport(x, y, w)
+
+    def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
+        return self.base.jacobi_scale(x, v, w, np.asarray(s, dtype=float)[..., None])
+
+    def adjoint_geodesic(self, x, y, t, w):
+        return self.base.adjoint_geodesic(x, y, np.asarray(t, dtype=float)[..., None], w)
+
+    def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
+        x = self._as_points(x)
+        self.base.check_point(x, atol)
+        return x
+
+    def project(self, x: ArrayLike) -> Array:
+        return self.base.project(x)
+
+    def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
+        return self.base.to_tangent(x, v)
+
+    def random_point(self, rng: np.random.Generator, size=()) -> Array:
+        size = (size,) if np.isscalar(size) else tuple(size)
+        return self.base.random_point(rng, size + (self.k,))
+
+    def random_tangent(self, x: ArrayLike, rng: np.random.Generator) -> Array:
+        return self.base.random_tangent(x, rng)
+
+    def __repr__(self) -> str:
+        return f"Power({self.base!r}, {self.k})"

@@ -1,0 +1,115 @@
+"""The unit sphere Sⁿ ⊂ ℝⁿ⁺¹ with the round metric (sectional curvature 1)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .base import Array, Manifold, beta_weight
+
+
+def _dot(a: ArrayLike, b: ArrayLike) -> Array:
+    return np.sum(np.asarray(a) * b, axis=-1)
+
+
+class Sphere(Manifold):
+    r"""The unit sphere :math:`\mathbb S^n = \{x \in \mathbb R^{n+1} : \|x\| = 1\}`.
+
+    Points and tangent vectors are arrays of shape ``(n + 1,)``;
+    :math:`\exp_x v = \cos(\|v\|)\,x + \sin(\|v\|)\,v/\|v\|` and
+    :math:`d(x, y) = \arccos\langle x, y\rangle` (computed as an ``arctan2`` for
+    accuracy at small and large angles).  The curvature operator
+    :math:`R(\cdot, v)v` has eigenvalue 0 along ``v`` and :math:`\|v\|^2` on its
+    orthogonal complement, so the Jacobi weights of eq. (11) are the linear one
+    and :math:`\sin(\|v\| s)/\sin\|v\|`.  ``log`` is undefined for antipodal points
+    and raises ``ValueError`` there.
+    """
+
+    def __init__(self, n: int = 2):
+        if int(n) < 1:
+            raise ValueError(f"Sphere: dimension must be at least 1, got {n}")
+        self.n = int(n)
+        self.point_shape = (self.n + 1,)
+        self.dim = self.n
+
+    def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        v = np.asarray(v, dtype=float)
+        d = np.sqrt(_dot(v, v))[..., None]
+        # sin(d)/d, with its limit 1 at d = 0
+        sinc = np.sinc(d / np.pi)
+        y = np.cos(d) * x + sinc * v
+        # one renormalisation keeps long descents on the sphere to rounding error
+        return y / np.sqrt(_dot(y, y))[..., None]
+
+    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        c = _dot(x, y)[..., None]
+        u = y - c * x
+        s = np.sqrt(_dot(u, u))[..., None]
+        angle = np.arctan2(s, c)
+        antipodal = (s[..., 0] < 1e-12) & (c[..., 0] < 0)
+        if np.any(antipodal):
+            raise ValueError(
+                "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
+            )
+        # angle / s -> 1 as y -> x
+        scale = np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 1.0)
+        return scale * u
+
+    def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
+        return _dot(u, v)
+
+    def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        c = _dot(x, y)
+        u = y - c[..., None] * x
+        return np.arctan2(np.sqrt(_dot(u, u)), c)
+
+    def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
+        # Along the great circle only the component of w along v rotates:
+        # v/|v| -> cos|v| v/|v| - sin|v| x.
+        x = np.asarray(x, dtype=float)
+        v = np.asarray(v, dtype=float)
+        w = np.asarray(w, dtype=float)
+        d = np.sqrt(_dot(v, v))[..., None]
+        unit = v / np.where(d > 0, d, 1.0)
+        return w + _dot(w, unit)[..., None] * ((np.cos(d) - 1.0) * unit - np.sin(d) * x)
+
+    def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
+        v = np.asarray(v, dtype=float)
+        w = np.asarray(w, dtype=float)
+        s = self.expand(s)
+        d2 = _dot(v, v)[..., None]
+        along = (_dot(w, v)[..., None] / np.where(d2 > 0, d2, 1.0)) * v
+        return s * along + beta_weight(d2, s) * (w - along)
+
+    def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
+        x = self._as_points(x)
+        err = np.abs(np.sqrt(_dot(x, x)) - 1.0)
+        if np.any(err > atol):
+            raise ValueError(
+                f"{self!r}: points must have unit norm (largest deviation {np.max(err):.3g})"
+            )
+        return x
+
+    def project(self, x: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        norm = np.sqrt(_dot(x, x))[..., None]
+        if np.any(norm == 0):
+            raise ValueError("Sphere.project: the zero vector has no nearest point on the sphere")
+        return x / norm
+
+    def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        v = np.asarray(v, dtype=float)
+        return v - _dot(x, v)[..., None] * x
+
+    def random_point(self, rng: np.random.Generator, size=()) -> Array:
+        size = (size,) if np.isscalar(size) else tuple(size)
+        return self.project(rng.standard_normal(size + self.point_shape))
+
+    def __repr__(self) -> str:
+        return f"Sphere({self.n})"
