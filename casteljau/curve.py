@@ -115,7 +115,9 @@ class BezierCurve:
     shape ``(m, *point_shape)``; a scalar time returns one point.
     """
 
-    def __init__(self, manifold: Manifold, control_points: ArrayLike, knots: ArrayLike | None = None):
+    def __init__(
+        self, manifold: Manifold, control_points: ArrayLike, knots: ArrayLike | None = None
+    ):
         control = np.asarray(control_points, dtype=float)
         nd = manifold.ndim
         if control.ndim != nd + 2 or control.shape[2:] != manifold.point_shape:
@@ -239,7 +241,7 @@ class C1Layout:
         self.stored = source >= 0
 
     def control_points(self, manifold: Manifold, free: Array, junctions: Array | None) -> Array:
-        """All control points ``(n, K+1, *point_shape)`` from the free ones (and fixed junctions)."""
+        """All control points ``(n, K+1, *point_shape)`` from the free ones (and junctions)."""
         points = free if junctions is None else np.concatenate([free, junctions])
         control = points[np.where(self.stored, self.source, 0)]
         if self.n_segments > 1:
@@ -279,7 +281,7 @@ class C1Layout:
         return total[: self.n_free]
 
     def free_points(self, control: Array) -> Array:
-        """The free points of a full set of control points (the inverse of :meth:`control_points`)."""
+        """The free points among all control points (inverse of :meth:`control_points`)."""
         points = np.zeros((self.n_free + self.n_segments + 1, *control.shape[2:]))
         points[self.source[self.stored]] = control[self.stored]
         return points[: self.n_free]

@@ -5,8 +5,8 @@ r"""The fitting objective: discrete mean squared acceleration plus a data term.
     F(\mathbf b) = A(\mathbf b) + \frac{\lambda}{2}\sum_i w_i\, d\big(\mathbf B(t_i), d_i\big)^2,
     \qquad
     A(\mathbf b) = \sum_{j=1}^{N-2}
-        \frac{d\big(\operatorname{mid}(\mathbf B(s_{j-1}), \mathbf B(s_{j+1})), \mathbf B(s_j)\big)^2}
-             {\Delta s^3},
+        \frac{d\big(\operatorname{mid}(\mathbf B(s_{j-1}), \mathbf B(s_{j+1})),
+                    \mathbf B(s_j)\big)^2}{\Delta s^3},
 
 with :math:`N` equispaced samples :math:`s_j = t_0 + j\Delta s`,
 :math:`\Delta s = (t_n - t_0)/(N-1)`, endpoints included (paper, eqs. (6), (7), (22)).
@@ -123,7 +123,9 @@ class FittingProblem:
         weights: ArrayLike | None = None,
     ):
         if not isinstance(manifold, Manifold):
-            raise ValueError(f"manifold must be a casteljau Manifold, got {type(manifold).__name__}")
+            raise ValueError(
+                f"manifold must be a casteljau Manifold, got {type(manifold).__name__}"
+            )
         data = manifold.check_point(data)
         if data.ndim != manifold.ndim + 1:
             raise ValueError(
@@ -198,7 +200,7 @@ class FittingProblem:
         return self.data if self.interpolation else None
 
     def control_points(self, x: ArrayLike) -> Array:
-        """All control points ``(n_segments, degree + 1, *point_shape)`` of the free points ``x``."""
+        """All control points ``(n_segments, degree + 1, *point_shape)`` of free points ``x``."""
         return self.layout.control_points(self.base, np.asarray(x, dtype=float), self.junction_data)
 
     def curve(self, x: ArrayLike) -> BezierCurve:
@@ -291,7 +293,7 @@ class FittingProblem:
         return out[6], out[7]
 
     def cost(self, x: ArrayLike) -> float:
-        """:math:`F = A + \\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2` (``A`` alone for interpolation)."""
+        """The objective :math:`F = A + \\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2`."""
         acc, data_term = self.parts(x)
         return acc + data_term
 

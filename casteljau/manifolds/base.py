@@ -142,7 +142,7 @@ class Manifold(ABC):
         return self.exp(x, self.expand(t) * self.log(x, y))
 
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
-        """Parallel transport of ``w`` from :math:`T_x` to :math:`T_y` along the shortest geodesic."""
+        """Parallel transport of ``w`` from :math:`T_x` to :math:`T_y` along the geodesic."""
         return self.transport_direction(x, self.log(x, y), w)
 
     def zero_vector(self, x: ArrayLike) -> Array:

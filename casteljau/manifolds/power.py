@@ -66,7 +66,7 @@ class Power(Manifold):
 
     def random_point(self, rng: np.random.Generator, size=()) -> Array:
         size = (size,) if np.isscalar(size) else tuple(size)
-        return self.base.random_point(rng, size + (self.k,))
+        return self.base.random_point(rng, (*size, self.k))
 
     def random_tangent(self, x: ArrayLike, rng: np.random.Generator) -> Array:
         return self.base.random_tangent(x, rng)

@@ -9,7 +9,7 @@ from .base import Array, Manifold, beta_weight
 
 
 def _dot(a: ArrayLike, b: ArrayLike) -> Array:
-    return np.sum(np.asarray(a) * b, axis=-1)
+    return np.einsum("...i,...i->...", a, b)
 
 
 class Sphere(Manifold):
@@ -85,6 +85,26 @@ class Sphere(Manifold):
         d2 = _dot(v, v)[..., None]
         along = (_dot(w, v)[..., None] / np.where(d2 > 0, d2, 1.0)) * v
         return s * along + beta_weight(d2, s) * (w - along)
+
+    def adjoint_geodesic(self, x, y, t, w):
+        # Closed form of the generic adjoint: the geodesic runs in the plane of x and
+        # û = log_x y / d; the component of w along the geodesic keeps its length and
+        # gets the linear weight, the component normal to the plane is unchanged by
+        # transport and gets sin(d s)/sin(d).
+        x = np.asarray(x, dtype=float)
+        w = np.asarray(w, dtype=float)
+        v = self.log(x, y)
+        d = np.sqrt(_dot(v, v))[..., None]
+        unit = v / np.where(d > 0, d, 1.0)
+        t = self.expand(t)
+        along_p = np.cos(t * d) * unit - np.sin(t * d) * x  # unit velocity at g(t)
+        a = _dot(w, along_p)[..., None]
+        normal = w - a * along_p
+        along_y = np.cos(d) * unit - np.sin(d) * x
+        d2 = d * d
+        w_x = (1.0 - t) * a * unit + beta_weight(d2, 1.0 - t) * normal
+        w_y = t * a * along_y + beta_weight(d2, t) * normal
+        return w_x, w_y
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         x = self._as_points(x)

@@ -1,0 +1,167 @@
+"""User-facing fitting: ``fit`` and ``interpolate`` return a :class:`FitResult`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .curve import BezierCurve
+from .manifolds.base import Array, Manifold
+from .objective import FittingProblem
+from .solvers import minimize
+
+
+@dataclass
+class FitResult:
+    """The outcome of :func:`fit` / :func:`interpolate`.
+
+    Attributes
+    ----------
+    curve : BezierCurve
+        The fitted C¹ composite Bézier curve (callable: ``curve(t)``).
+    x : ndarray
+        The optimal free control points (``problem.layout`` says which is which).
+    cost : float
+        :math:`F = A + \\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2` at the optimum.
+    acceleration : float
+        The discrete mean squared acceleration :math:`A` at the optimum.
+    data_term : float
+        :math:`\\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2` (0 for interpolation).
+    iterations : int
+        Solver iterations.
+    converged : bool
+        Whether a tolerance (not an iteration or time limit) stopped the solver.
+    reason : str
+        Why the solver stopped.
+    history : dict
+        Per-iteration records of the solver (cost, gradient norm, step size, time).
+    problem : FittingProblem
+        The problem that was solved (for ``cost``, ``gradient``, warm starts).
+    """
+
+    curve: BezierCurve
+    x: Array
+    cost: float
+    acceleration: float
+    data_term: float
+    iterations: int
+    converged: bool
+    reason: str
+    history: dict[str, list[float]] = field(repr=False)
+    problem: FittingProblem = field(repr=False)
+    solver: Any = field(default=None, repr=False)
+
+    @property
+    def gradient_norm(self) -> float:
+        """Norm of the Riemannian gradient at the optimum."""
+        g = self.problem.gradient(self.x)
+        return float(self.problem.manifold.norm(self.x, g))
+
+
+def fit(
+    manifold: Manifold,
+    data: ArrayLike,
+    t: ArrayLike | None = None,
+    lam: float = 10.0,
+    degree: int = 3,
+    samples: int = 1601,
+    init: BezierCurve | FitResult | ArrayLike | None = None,
+    *,
+    knots: ArrayLike | None = None,
+    weights: ArrayLike | None = None,
+    solver: str = "gradient_descent",
+    **solver_options: Any,
+) -> FitResult:
+    r"""Fit a C¹ composite Bézier curve to manifold-valued data.
+
+    Minimises :math:`F(\mathbf b) = A(\mathbf b) + \frac\lambda2\sum_i w_i d(\mathbf B(t_i), d_i)^2`
+    (paper, eq. (22); see :mod:`casteljau.objective` for :math:`A`) over the free
+    control points of the curve, by a Riemannian solver on their product manifold.
+
+    Parameters
+    ----------
+    manifold : Manifold
+        Where the data live, e.g. ``casteljau.Sphere(2)``.
+    data : array_like, shape ``(m, *point_shape)``
+        Data points.
+    t : array_like, shape ``(m,)``, optional
+        Strictly increasing times; default ``0, …, m-1``.
+    lam : float
+        Data weight λ ≥ 0; ``numpy.inf`` interpolates (see :func:`interpolate`).
+    degree : int
+        Degree of every Bézier segment (≥ 2); 3 = cubic.
+    samples : int
+        Samples ``N`` of the discrete acceleration.
+    init : BezierCurve, FitResult or array, optional
+        Start: a C¹ curve with the problem's knots and degree, a previous result
+        (warm start), or free control points; default
+        :meth:`FittingProblem.initial_point`.
+    knots, weights :
+        See :class:`FittingProblem`.
+    solver : str
+        ``"gradient_descent"`` (the paper's, with Armijo steps), ``"lbfgs"`` or ``"cg"``.
+    **solver_options :
+        Passed to :func:`casteljau.solvers.minimize` (tolerances, ``max_iterations``,
+        ``verbose``, ``callback``, ...).
+
+    Returns
+    -------
+    FitResult
+    """
+    problem = FittingProblem(
+        manifold, data, t, lam=lam, degree=degree, samples=samples, knots=knots, weights=weights
+    )
+    x0 = _start(problem, init)
+    result = minimize(problem, x0, method=solver, **solver_options)
+    acc, data_term = problem.parts(result.x)
+    return FitResult(
+        curve=problem.curve(result.x),
+        x=result.x,
+        cost=acc + data_term,
+        acceleration=acc,
+        data_term=data_term,
+        iterations=result.iterations,
+        converged=result.converged,
+        reason=result.reason,
+        history=result.history,
+        problem=problem,
+        solver=result,
+    )
+
+
+def interpolate(
+    manifold: Manifold,
+    data: ArrayLike,
+    t: ArrayLike | None = None,
+    degree: int = 3,
+    samples: int = 1601,
+    init: BezierCurve | FitResult | ArrayLike | None = None,
+    **options: Any,
+) -> FitResult:
+    r"""The C¹ composite Bézier curve through the data with least discrete acceleration.
+
+    Minimises :math:`A(\mathbf b)` subject to :math:`\mathbf B(t_i) = d_i`
+    (paper, eq. (23)): :func:`fit` with ``lam = numpy.inf``.
+    """
+    return fit(manifold, data, t, lam=np.inf, degree=degree, samples=samples, init=init, **options)
+
+
+def _start(problem: FittingProblem, init) -> Array:
+    if init is None:
+        return problem.initial_point()
+    if isinstance(init, FitResult):
+        init = init.curve
+    if isinstance(init, BezierCurve):
+        if init.manifold.point_shape != problem.base.point_shape:
+            raise ValueError("init curve lives on a manifold with another point shape")
+        return problem.from_curve(init)
+    x = np.asarray(init, dtype=float)
+    if x.shape != problem.manifold.point_shape:
+        raise ValueError(
+            f"init as free control points must have shape {problem.manifold.point_shape}, "
+            f"got {x.shape}"
+        )
+    return problem.manifold.check_point(x)
