@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .manifolds.base import Array, Manifold
+from .manifolds.base import Array, Manifold, adjoint_with_tape
 
 
 def validate_knots(knots: ArrayLike, name: str = "knots") -> Array:
@@ -50,7 +50,9 @@ def locate(knots: Array, t: ArrayLike) -> tuple[Array, Array]:
     return segment, u
 
 
-def de_casteljau(manifold: Manifold, control: Array, u: ArrayLike) -> list[Array]:
+def de_casteljau(
+    manifold: Manifold, control: Array, u: ArrayLike
+) -> tuple[list[Array], list[object]]:
     r"""De Casteljau's algorithm with geodesics, batched over curves.
 
     ``control`` has shape ``(S, K+1, *point_shape)`` (one Bézier curve of degree
@@ -58,17 +60,25 @@ def de_casteljau(manifold: Manifold, control: Array, u: ArrayLike) -> list[Array
     :math:`x^{[0]}, \dots, x^{[K]}` of eq. (3),
     :math:`x_i^{[k]} = g(u; x_i^{[k-1]}, x_{i+1}^{[k-1]})`, level ``k`` of shape
     ``(S, K+1-k, *point_shape)``; the curve points are ``levels[-1][:, 0]``.
+    Also returns the geodesics' tapes (:meth:`Manifold.geodesic_tape`), one per
+    level step, for :func:`de_casteljau_adjoint`.
     """
     u = np.asarray(u, dtype=float)[:, None]
-    levels = [control]
+    levels, tapes = [control], []
     for _ in range(control.shape[1] - 1):
         level = levels[-1]
-        levels.append(manifold.geodesic(level[:, :-1], level[:, 1:], u))
-    return levels
+        point, tape = manifold.geodesic_tape(level[:, :-1], level[:, 1:], u)
+        levels.append(point)
+        tapes.append(tape)
+    return levels, tapes
 
 
 def de_casteljau_adjoint(
-    manifold: Manifold, levels: Sequence[Array], u: ArrayLike, cotangent: Array
+    manifold: Manifold,
+    levels: Sequence[Array],
+    u: ArrayLike,
+    cotangent: Array,
+    tapes: Sequence[object] | None = None,
 ) -> Array:
     r"""Backward pass through the De Casteljau tree (paper, Theorem 7, section 4.2).
 
@@ -81,8 +91,9 @@ def de_casteljau_adjoint(
     """
     u = np.asarray(u, dtype=float)[:, None]
     w = cotangent[:, None]
-    for level in reversed(levels[:-1]):
-        w_start, w_end = manifold.adjoint_geodesic(level[:, :-1], level[:, 1:], u, w)
+    tapes = [None] * (len(levels) - 1) if tapes is None else tapes
+    for level, tape in zip(reversed(levels[:-1]), reversed(tapes), strict=True):
+        w_start, w_end = adjoint_with_tape(manifold, level[:, :-1], level[:, 1:], u, w, tape)
         w = np.zeros(level.shape)
         w[:, :-1] += w_start
         w[:, 1:] += w_end
@@ -172,7 +183,7 @@ class BezierCurve:
                 "(pass extrapolate=True to continue the end segments)"
             )
         segment, u = locate(self.knots, t)
-        points = de_casteljau(self.manifold, self.control_points[segment], u)[-1][:, 0]
+        points = de_casteljau(self.manifold, self.control_points[segment], u)[0][-1][:, 0]
         return points[0] if scalar else points
 
     def sample(self, n: int = 201) -> tuple[Array, Array]:

@@ -71,8 +71,9 @@ def fit(
     init: BezierCurve | FitResult | ArrayLike | None = None,
     *,
     knots: ArrayLike | None = None,
+    segments: int | None = None,
     weights: ArrayLike | None = None,
-    solver: str = "gradient_descent",
+    solver: str = "lbfgs",
     **solver_options: Any,
 ) -> FitResult:
     r"""Fit a C¹ composite Bézier curve to manifold-valued data.
@@ -99,10 +100,12 @@ def fit(
         Start: a C¹ curve with the problem's knots and degree, a previous result
         (warm start), or free control points; default
         :meth:`FittingProblem.initial_point`.
-    knots, weights :
-        See :class:`FittingProblem`.
+    knots, segments, weights :
+        Segment boundaries, or their number (equally spaced), and per-point data
+        weights; see :class:`FittingProblem` for the default knots rule.
     solver : str
-        ``"gradient_descent"`` (the paper's, with Armijo steps), ``"lbfgs"`` or ``"cg"``.
+        ``"lbfgs"`` (default), ``"cg"`` or ``"gradient_descent"`` (the paper's, with
+        Armijo steps; for reproduction).
     **solver_options :
         Passed to :func:`casteljau.solvers.minimize` (tolerances, ``max_iterations``,
         ``verbose``, ``callback``, ...).
@@ -112,7 +115,15 @@ def fit(
     FitResult
     """
     problem = FittingProblem(
-        manifold, data, t, lam=lam, degree=degree, samples=samples, knots=knots, weights=weights
+        manifold,
+        data,
+        t,
+        lam=lam,
+        degree=degree,
+        samples=samples,
+        knots=knots,
+        weights=weights,
+        segments=segments,
     )
     x0 = _start(problem, init)
     result = minimize(problem, x0, method=solver, **solver_options)

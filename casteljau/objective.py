@@ -36,27 +36,28 @@ from .curve import (
     sum_by_segment,
     validate_knots,
 )
-from .manifolds.base import Array, Manifold
+from .manifolds.base import Array, Manifold, adjoint_with_tape
 from .manifolds.power import Power
 
 
 def _acceleration_terms(manifold: Manifold, points: Array, step: float):
     """Second differences of equispaced curve points: midpoints, residuals and A."""
-    mid = manifold.geodesic(points[:-2], points[2:], 0.5)
+    mid, tape = manifold.geodesic_tape(points[:-2], points[2:], 0.5)
     residual = manifold.log(points[1:-1], mid)  # d(mid, B_j) = ‖residual‖
     value = float(np.sum(manifold.inner(points[1:-1], residual, residual))) / step**3
-    return mid, residual, value
+    return (mid, tape), residual, value
 
 
 def _acceleration_gradient(
-    manifold: Manifold, points: Array, mid: Array, residual: Array, step: float
+    manifold: Manifold, points: Array, mid_tape: tuple, residual: Array, step: float
 ) -> Array:
     """Gradient of A with respect to the sample points (grad of d² is -2 log)."""
+    mid, tape = mid_tape
     grad = np.zeros(points.shape)
     scale = 2.0 / step**3
     grad[1:-1] = -scale * residual
-    w_start, w_end = manifold.adjoint_geodesic(
-        points[:-2], points[2:], 0.5, -scale * manifold.log(mid, points[1:-1])
+    w_start, w_end = adjoint_with_tape(
+        manifold, points[:-2], points[2:], 0.5, -scale * manifold.log(mid, points[1:-1]), tape
     )
     grad[:-2] += w_start
     grad[2:] += w_end
@@ -101,8 +102,13 @@ class FittingProblem:
         Number ``N`` of equispaced samples of the discrete acceleration; at least
         ``degree · n_segments + 1`` so that every segment is seen.
     knots : array_like, optional
-        Segment boundaries; default: the data times (one segment between
-        consecutive data points, as in the paper).
+        Segment boundaries, strictly increasing, covering the data times.
+    segments : int, optional
+        Number of segments at equally spaced knots over ``[t_0, t_{m-1}]``
+        (instead of ``knots``).  Default rule (neither given): with at most
+        :data:`MAX_KNOTS_AT_DATA` data points the knots are the data times (one
+        segment between consecutive points, as in the paper); with more,
+        :func:`default_segments` equally spaced segments.
     weights : array_like, shape ``(m,)``, optional
         Per-point weights :math:`w_i \ge 0` of the data term; default 1.
 
@@ -121,6 +127,7 @@ class FittingProblem:
         samples: int = 1601,
         knots: ArrayLike | None = None,
         weights: ArrayLike | None = None,
+        segments: int | None = None,
     ):
         if not isinstance(manifold, Manifold):
             raise ValueError(
@@ -147,7 +154,7 @@ class FittingProblem:
         if int(degree) != degree or degree < 2:
             raise ValueError(f"degree must be an integer ≥ 2, got {degree}")
         degree = int(degree)
-        knots = t.copy() if knots is None else validate_knots(knots)
+        knots = _knots(t, knots, segments)
         if t[0] < knots[0] or t[-1] > knots[-1]:
             raise ValueError(
                 f"data times [{t[0]:g}, {t[-1]:g}] must lie within the knots "
@@ -274,7 +281,7 @@ class FittingProblem:
 
     def _forward(self, x: Array):
         control = self.control_points(x)
-        levels = de_casteljau(self.base, control[self._segment], self._u)
+        levels, tapes = de_casteljau(self.base, control[self._segment], self._u)
         points = levels[-1][:, 0]
         samples = points[: self.samples]
         mid, residual, acc = _acceleration_terms(self.base, samples, self.sample_step)
@@ -285,7 +292,7 @@ class FittingProblem:
             data_log = self.base.log(at_data, self.data)
             sq = self.base.inner(at_data, data_log, data_log)
             data_term = 0.5 * self.lam * float(np.sum(self.weights * sq))
-        return control, levels, points, mid, residual, data_log, acc, data_term
+        return control, (levels, tapes), points, mid, residual, data_log, acc, data_term
 
     def parts(self, x: ArrayLike) -> tuple[float, float]:
         """``(A, data_term)`` at the free points ``x``."""
@@ -300,7 +307,7 @@ class FittingProblem:
     def cost_and_gradient(self, x: ArrayLike) -> tuple[float, Array]:
         """Cost and Riemannian gradient (one tangent vector per free point), in one pass."""
         x = np.asarray(x, dtype=float)
-        control, levels, points, mid, residual, data_log, acc, data_term = self._forward(x)
+        control, (levels, tapes), points, mid, residual, data_log, acc, data_term = self._forward(x)
         M = self.base
         grad_points = np.zeros(points.shape)
         grad_points[: self.samples] = _acceleration_gradient(
@@ -309,7 +316,7 @@ class FittingProblem:
         if data_log is not None:
             # ∇ ½λw d(B, d)² = -λ w log_B d
             grad_points[self.samples :] = -M.expand(self.lam * self.weights) * data_log
-        grad_tree = de_casteljau_adjoint(M, levels, self._u, grad_points)
+        grad_tree = de_casteljau_adjoint(M, levels, self._u, grad_points, tapes)
         grad_control = sum_by_segment(grad_tree, self._segment, self.layout.n_segments)
         return acc + data_term, self.layout.adjoint(M, control, grad_control)
 
@@ -322,6 +329,33 @@ class FittingProblem:
             f"FittingProblem({self.base!r}, m={len(self.t)}, lam={self.lam}, degree={self.degree}, "
             f"segments={self.layout.n_segments}, samples={self.samples})"
         )
+
+
+#: Up to this many data points the default knots are the data times.
+MAX_KNOTS_AT_DATA = 50
+
+
+def default_segments(m: int) -> int:
+    """Default number of segments for ``m`` data points beyond :data:`MAX_KNOTS_AT_DATA`.
+
+    About one segment per ten points, at most 100: ``min(100, ceil(m / 10))``.
+    """
+    return int(min(100, np.ceil(m / 10)))
+
+
+def _knots(t: Array, knots: ArrayLike | None, segments: int | None) -> Array:
+    """The knots from explicit ``knots``, a number of ``segments``, or the default rule."""
+    if knots is not None and segments is not None:
+        raise ValueError("give either knots or segments, not both")
+    if knots is not None:
+        return validate_knots(knots)
+    if segments is None:
+        if len(t) <= MAX_KNOTS_AT_DATA:
+            return t.copy()
+        segments = default_segments(len(t))
+    if int(segments) != segments or segments < 1:
+        raise ValueError(f"segments must be a positive integer, got {segments}")
+    return np.linspace(t[0], t[-1], int(segments) + 1)
 
 
 def _piecewise_geodesic(manifold: Manifold, t: Array, data: Array, times: Array) -> Array:

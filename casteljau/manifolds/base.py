@@ -57,6 +57,17 @@ def beta_weight(kappa: Array, s: ArrayLike) -> Array:
     return np.where(small, series, np.where(kappa > 0, positive, negative))
 
 
+def adjoint_with_tape(manifold: Manifold, x, y, t, w, tape: object) -> tuple[Array, Array]:
+    """``manifold.adjoint_geodesic`` with the forward tape, passed only when there is one.
+
+    A manifold whose :meth:`Manifold.geodesic_tape` returns no tape (``None``) need not
+    accept the ``tape`` argument at all.
+    """
+    if tape is None:
+        return manifold.adjoint_geodesic(x, y, t, w)
+    return manifold.adjoint_geodesic(x, y, t, w, tape=tape)
+
+
 class Manifold(ABC):
     """A Riemannian manifold, batched over leading axes.
 
@@ -141,6 +152,15 @@ class Manifold(ABC):
         """Point :math:`g(t; x, y) = \\exp_x(t \\log_x y)`; ``t`` any real, broadcast per point."""
         return self.exp(x, self.expand(t) * self.log(x, y))
 
+    def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, object]:
+        """:meth:`geodesic` and a *tape*: whatever :meth:`adjoint_geodesic` can reuse.
+
+        The De Casteljau tree keeps the tapes of its forward pass for the backward
+        pass.  The default tape is ``None`` (nothing reused); a manifold with a
+        cheaper adjoint given the forward quantities returns them here.
+        """
+        return self.geodesic(x, y, t), None
+
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
         """Parallel transport of ``w`` from :math:`T_x` to :math:`T_y` along the geodesic."""
         return self.transport_direction(x, self.log(x, y), w)
@@ -155,7 +175,7 @@ class Manifold(ABC):
         return self.to_tangent(x, rng.standard_normal(x.shape))
 
     def adjoint_geodesic(
-        self, x: ArrayLike, y: ArrayLike, t: ArrayLike, w: ArrayLike
+        self, x: ArrayLike, y: ArrayLike, t: ArrayLike, w: ArrayLike, tape: object = None
     ) -> tuple[Array, Array]:
         r"""Adjoint differentials of :math:`t \mapsto g(t; x, y)` applied to ``w``.
 
@@ -165,7 +185,8 @@ class Manifold(ABC):
         end point along the geodesic, split along the eigenbasis of the curvature
         operator, each component scaled by its Jacobi weight (eq. (11)) --
         :math:`\beta(K, 1-t)` for ``x`` and :math:`\beta(K, t)` for ``y`` -- and summed.
-        Valid for every real ``t``, including extrapolation ``t > 1``.
+        Valid for every real ``t``, including extrapolation ``t > 1``.  ``tape`` is
+        what :meth:`geodesic_tape` returned for the same arguments, or ``None``.
         """
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)

@@ -50,7 +50,7 @@ class Euclidean(Manifold):
     def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
         return self.expand(s) * w
 
-    def adjoint_geodesic(self, x, y, t, w):
+    def adjoint_geodesic(self, x, y, t, w, tape=None):
         w = np.asarray(w, dtype=float)
         t = self.expand(t)
         return (1.0 - t) * w, t * w

@@ -50,8 +50,11 @@ class Power(Manifold):
     def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
         return self.base.jacobi_scale(x, v, w, np.asarray(s, dtype=float)[..., None])
 
-    def adjoint_geodesic(self, x, y, t, w):
-        return self.base.adjoint_geodesic(x, y, np.asarray(t, dtype=float)[..., None], w)
+    def geodesic_tape(self, x, y, t):
+        return self.base.geodesic_tape(x, y, np.asarray(t, dtype=float)[..., None])
+
+    def adjoint_geodesic(self, x, y, t, w, tape=None):
+        return self.base.adjoint_geodesic(x, y, np.asarray(t, dtype=float)[..., None], w, tape)
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         x = self._as_points(x)

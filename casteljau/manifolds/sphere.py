@@ -12,6 +12,14 @@ def _dot(a: ArrayLike, b: ArrayLike) -> Array:
     return np.einsum("...i,...i->...", a, b)
 
 
+def _sin_ratio(sin_ds: Array, d: Array, sin_d: Array, s: Array) -> Array:
+    """``sin(d s)/sin(d)`` from its parts, with the series ``s (1 - d² (s² - 1)/6)`` at small d."""
+    small = d < 1e-6
+    return np.where(
+        small, s * (1.0 - d * d * (s * s - 1.0) / 6.0), sin_ds / np.where(small, 1.0, sin_d)
+    )
+
+
 class Sphere(Manifold):
     r"""The unit sphere :math:`\mathbb S^n = \{x \in \mathbb R^{n+1} : \|x\| = 1\}`.
 
@@ -42,21 +50,37 @@ class Sphere(Manifold):
         # one renormalisation keeps long descents on the sphere to rounding error
         return y / np.sqrt(_dot(y, y))[..., None]
 
-    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
+    @staticmethod
+    def _frame(x: Array, y: Array) -> tuple[Array, Array, Array, Array]:
+        """``cos d``, ``sin d``, ``d = d(x, y)`` (each ``(..., 1)``) and the unit ``log_x y / d``.
+
+        One pass shared by log, geodesic and the adjoint; raises for antipodal points.
+        """
         c = _dot(x, y)[..., None]
         u = y - c * x
-        s = np.sqrt(_dot(u, u))[..., None]
-        angle = np.arctan2(s, c)
-        antipodal = (s[..., 0] < 1e-12) & (c[..., 0] < 0)
-        if np.any(antipodal):
+        s = np.sqrt(_dot(u, u))
+        if np.any((s < 1e-12) & (c[..., 0] < 0)):
             raise ValueError(
                 "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
             )
-        # angle / s -> 1 as y -> x
-        scale = np.where(s > 1e-300, angle / np.where(s > 1e-300, s, 1.0), 1.0)
-        return scale * u
+        s = s[..., None]
+        unit = u / np.where(s > 0, s, 1.0)
+        return c, s, np.arctan2(s, c), unit
+
+    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
+        _, _, d, unit = self._frame(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        return d * unit
+
+    def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        return self.geodesic_tape(x, y, t)[0]
+
+    def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, tuple]:
+        # g(t) = cos(td) x + sin(td) û; the tape spares the adjoint every trigonometric call
+        x = np.asarray(x, dtype=float)
+        cos_d, sin_d, d, unit = self._frame(x, np.asarray(y, dtype=float))
+        td = self.expand(t) * d
+        cos_td, sin_td = np.cos(td), np.sin(td)
+        return cos_td * x + sin_td * unit, (cos_d, sin_d, d, unit, cos_td, sin_td)
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         return _dot(u, v)
@@ -86,24 +110,24 @@ class Sphere(Manifold):
         along = (_dot(w, v)[..., None] / np.where(d2 > 0, d2, 1.0)) * v
         return s * along + beta_weight(d2, s) * (w - along)
 
-    def adjoint_geodesic(self, x, y, t, w):
+    def adjoint_geodesic(self, x, y, t, w, tape=None):
         # Closed form of the generic adjoint: the geodesic runs in the plane of x and
         # û = log_x y / d; the component of w along the geodesic keeps its length and
         # gets the linear weight, the component normal to the plane is unchanged by
         # transport and gets sin(d s)/sin(d).
         x = np.asarray(x, dtype=float)
         w = np.asarray(w, dtype=float)
-        v = self.log(x, y)
-        d = np.sqrt(_dot(v, v))[..., None]
-        unit = v / np.where(d > 0, d, 1.0)
+        if tape is None:
+            _, tape = self.geodesic_tape(x, y, t)
+        cos_d, sin_d, d, unit, cos_td, sin_td = tape
         t = self.expand(t)
-        along_p = np.cos(t * d) * unit - np.sin(t * d) * x  # unit velocity at g(t)
+        along_p = cos_td * unit - sin_td * x  # unit velocity at g(t)
         a = _dot(w, along_p)[..., None]
         normal = w - a * along_p
-        along_y = np.cos(d) * unit - np.sin(d) * x
-        d2 = d * d
-        w_x = (1.0 - t) * a * unit + beta_weight(d2, 1.0 - t) * normal
-        w_y = t * a * along_y + beta_weight(d2, t) * normal
+        along_y = cos_d * unit - sin_d * x
+        sin_rest = sin_d * cos_td - cos_d * sin_td  # sin(d - td)
+        w_x = (1.0 - t) * a * unit + _sin_ratio(sin_rest, d, sin_d, 1.0 - t) * normal
+        w_y = t * a * along_y + _sin_ratio(sin_td, d, sin_d, t) * normal
         return w_x, w_y
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:

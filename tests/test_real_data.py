@@ -1,0 +1,149 @@
+"""Any time stamps, data between the knots, weights and a chosen number of segments."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import make_smoothing_spline
+from scipy.special import comb
+
+from casteljau import Euclidean, FittingProblem, Rotations, Sphere, fit
+from casteljau.objective import MAX_KNOTS_AT_DATA, default_segments
+
+CORE = [
+    pytest.param(Euclidean(3), id="R3"),
+    pytest.param(Sphere(2), id="S2"),
+    pytest.param(Rotations(3), id="SO3"),
+]
+
+
+def off_knot_problem(manifold, rng, degree, segments=3, m=11):
+    """Random non-uniform knots, data at random times in between, random weights."""
+    knots = np.concatenate([[0.0], np.cumsum(rng.uniform(0.4, 1.6, segments))])
+    t = np.sort(rng.uniform(knots[0], knots[-1], m))
+    base = manifold.random_point(rng)
+    v = manifold.random_tangent(base, rng)
+    v *= 1.0 / manifold.norm(base, v)
+    path = manifold.exp(
+        np.broadcast_to(base, (m, *manifold.point_shape)), manifold.expand(t / knots[-1]) * v
+    )
+    data = manifold.exp(path, 0.15 * np.stack([manifold.random_tangent(p, rng) for p in path]))
+    weights = rng.uniform(0.2, 2.0, m)
+    return FittingProblem(
+        manifold,
+        data,
+        t,
+        lam=3.0,
+        degree=degree,
+        samples=30 * segments + 1,
+        knots=knots,
+        weights=weights,
+    )
+
+
+@pytest.mark.parametrize("manifold", CORE)
+@pytest.mark.parametrize("degree", [2, 3, 4, 5])
+def test_gradient_with_off_knot_data_and_weights(manifold, degree):
+    from test_gradient import finite_difference_check
+
+    rng = np.random.default_rng(10 + degree)
+    for segments in (1, 3, 5):
+        problem = off_knot_problem(manifold, rng, degree, segments)
+        assert finite_difference_check(problem, rng) < 1e-6
+
+
+def smoothing_spline(t, data, lam, weights):
+    cols = [
+        make_smoothing_spline(t, data[:, k], w=weights, lam=1 / (2 * lam))
+        for k in range(data.shape[1])
+    ]
+    return lambda s: np.stack([c(s) for c in cols], axis=-1)
+
+
+def test_non_uniform_knots_weighted_is_the_smoothing_spline():
+    rng = np.random.default_rng(5)
+    t = np.cumsum(rng.uniform(0.3, 1.5, 8))
+    data = np.cumsum(rng.standard_normal((8, 2)), axis=0)
+    weights = rng.uniform(0.5, 2.0, 8)
+    result = fit(Euclidean(2), data, t, lam=4.0, samples=2001, weights=weights)
+    s = np.linspace(t[0], t[-1], 2001)
+    np.testing.assert_allclose(
+        result.curve(s), smoothing_spline(t, data, 4.0, weights)(s), atol=1e-4
+    )
+
+
+def bernstein_matrix(degree, u):
+    return np.array([comb(degree, j) * u**j * (1 - u) ** (degree - j) for j in range(degree + 1)]).T
+
+
+@pytest.mark.parametrize("degree", [2, 3, 4])
+def test_off_knot_euclidean_fit_is_the_least_squares_solution(degree):
+    """On ℝⁿ, F is quadratic in the free points: solve its normal equations with NumPy."""
+    rng = np.random.default_rng(degree)
+    t = np.sort(rng.uniform(0, 5, 40))
+    data = np.stack([np.sin(t), np.cos(1.3 * t)], axis=1) + 0.05 * rng.standard_normal((40, 2))
+    lam, samples, weights = 2.0, 801, rng.uniform(0.5, 1.5, 40)
+    problem = FittingProblem(
+        Euclidean(2), data, t, lam=lam, degree=degree, samples=samples, segments=4, weights=weights
+    )
+    n_free, knots = problem.layout.n_free, problem.knots
+    # Linear map free points -> control points (the C¹ map is affine on ℝⁿ; zero offset).
+    basis = np.eye(n_free)[:, :, None] * np.ones((1, 1, 2))
+    control_of = np.stack([problem.control_points(basis[k])[..., 0] for k in range(n_free)], -1)
+    # control_of[i, j, k]: coefficient of free point k in control point j of segment i
+
+    def evaluation(times):
+        seg = np.clip(np.searchsorted(knots, times, side="right") - 1, 0, len(knots) - 2)
+        u = (times - knots[seg]) / np.diff(knots)[seg]
+        return np.einsum("sj,sjk->sk", bernstein_matrix(degree, u), control_of[seg])
+
+    s = np.linspace(knots[0], knots[-1], samples)
+    step = s[1] - s[0]
+    E_s = evaluation(s)
+    second = 0.5 * (E_s[:-2] + E_s[2:]) - E_s[1:-1]  # mid(B_(j-1), B_(j+1)) - B_j
+    E_d = evaluation(t)
+    # minimise ‖second x‖²/Δs³ + λ/2 Σ w ‖E_d x - d‖²  (separately per coordinate)
+    rows = np.vstack([second / step**1.5, np.sqrt(lam / 2 * weights)[:, None] * E_d])
+    rhs = np.vstack([np.zeros((len(second), 2)), np.sqrt(lam / 2 * weights)[:, None] * data])
+    x_direct = np.linalg.lstsq(rows, rhs, rcond=None)[0]
+    result = fit(
+        Euclidean(2), data, t, lam=lam, degree=degree, samples=samples, segments=4, weights=weights
+    )
+    np.testing.assert_allclose(result.x, x_direct, atol=1e-6)
+    assert result.cost == pytest.approx(problem.cost(x_direct), rel=1e-10)
+
+
+def true_curve(t):
+    """A smooth test curve on S²: a wobbling path in latitude and longitude."""
+    lon, lat = 2.0 * t, 0.4 * np.sin(3.0 * t)
+    return np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], axis=-1)
+
+
+def test_noisy_sphere_samples_converge_to_the_true_curve():
+    S2, sigma = Sphere(2), 0.05
+    rng = np.random.default_rng(7)
+    rms = []
+    for m in (100, 400, 1600):
+        t = np.sort(rng.uniform(0, 2, m))
+        clean = true_curve(t)
+        noise = S2.to_tangent(clean, sigma / np.sqrt(2) * rng.standard_normal(clean.shape))
+        data = S2.exp(clean, noise)
+        result = fit(S2, data, t, lam=20.0, knots=np.linspace(0, 2, 9), samples=1601)
+        s = np.linspace(0, 2, 1001)
+        rms.append(float(np.sqrt(np.mean(S2.dist(result.curve(s), true_curve(s)) ** 2))))
+    assert rms[0] > rms[1] > rms[2]
+    assert rms[0] < sigma
+
+
+def test_default_knots_rule_and_interpolation_needs_knots():
+    rng = np.random.default_rng(0)
+    few = Sphere(2).random_point(rng, MAX_KNOTS_AT_DATA)
+    problem = FittingProblem(Sphere(2), few, samples=1601)
+    np.testing.assert_array_equal(problem.knots, np.arange(MAX_KNOTS_AT_DATA))
+    t = np.sort(rng.uniform(0, 1, 300))
+    many = FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t)
+    np.testing.assert_allclose(many.knots, np.linspace(t[0], t[-1], default_segments(300) + 1))
+    with pytest.raises(ValueError, match="interpolation"):
+        FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, lam=np.inf)
+    with pytest.raises(ValueError, match="not both"):
+        FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, knots=[0, 1], segments=3)
+    with pytest.raises(ValueError, match="segments"):
+        FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, segments=0)
