@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy import sparse
 
 from .manifolds.base import Array, Manifold, adjoint_with_tape
 
@@ -100,11 +101,16 @@ def de_casteljau_adjoint(
     return w
 
 
-def sum_by_segment(values: Array, segment: Array, n_segments: int) -> Array:
-    """Sum per-evaluation arrays ``(S, ...)`` into per-segment arrays ``(n, ...)``."""
-    out = np.zeros((n_segments, *values.shape[1:]))
-    np.add.at(out, segment, values)
-    return out
+def segment_sum_matrix(segment: Array, n_segments: int) -> sparse.csr_matrix:
+    """Sparse ``(n_segments, S)`` 0/1 matrix that sums per-evaluation rows by segment.
+
+    Built once per problem; ``matrix @ values.reshape(S, -1)`` is many times faster
+    than ``numpy.add.at`` for the backward pass's scatter.
+    """
+    count = len(segment)
+    return sparse.csr_matrix(
+        (np.ones(count), (segment, np.arange(count))), shape=(n_segments, count)
+    )
 
 
 class BezierCurve:

@@ -24,8 +24,11 @@ De Casteljau tree of every sample, then the C¹ map (paper, sections 3–4).
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.special import comb
 
 from .curve import (
     BezierCurve,
@@ -33,10 +36,11 @@ from .curve import (
     de_casteljau,
     de_casteljau_adjoint,
     locate,
-    sum_by_segment,
+    segment_sum_matrix,
     validate_knots,
 )
 from .manifolds.base import Array, Manifold, adjoint_with_tape
+from .manifolds.euclidean import Euclidean
 from .manifolds.power import Power
 
 
@@ -198,6 +202,69 @@ class FittingProblem:
         if not interpolation:
             times = np.concatenate([times, t])
         self._segment, self._u = locate(knots, times)
+        self._segment_sum = segment_sum_matrix(self._segment, self.layout.n_segments)
+
+    # -- preconditioning -----------------------------------------------------------
+
+    @cached_property
+    def flat_hessian(self) -> Array:
+        r"""Hessian of :math:`F` in the flat case, an ``(n_free, n_free)`` matrix.
+
+        On ℝⁿ, :math:`F` is quadratic in the free points:
+        :math:`F = \|D E_s L x\|^2/\Delta s^3 + \tfrac\lambda2\|W^{1/2}(E_d L x - d)\|^2`,
+        with ``L`` the (linear) C¹ layout, ``E`` the Bernstein evaluation at the sample and
+        data times and ``D`` the second difference; its Hessian is
+        :math:`H = 2 (DE_sL)^\top DE_sL/\Delta s^3 + \lambda (E_dL)^\top W E_dL`, the same
+        for every coordinate.  On a manifold it is the Hessian of the model in normal
+        coordinates at vanishing curvature -- a good, cheap preconditioner.
+        """
+        layout, K = self.layout, self.degree
+        line = Euclidean(1)
+        unit = np.eye(layout.n_free)[:, :, None]
+        zeros = None if not self.interpolation else np.zeros((layout.n_segments + 1, 1))
+        # control[i, j, k]: weight of free point k in control point j of segment i
+        control = np.stack(
+            [layout.control_points(line, unit[k], zeros)[..., 0] for k in range(layout.n_free)],
+            axis=-1,
+        )
+        j = np.arange(K + 1)
+        u = self._u[:, None]
+        bernstein = comb(K, j) * u**j * (1.0 - u) ** (K - j)
+        evaluation = np.einsum("sj,sjk->sk", bernstein, control[self._segment])
+        samples = evaluation[: self.samples]
+        second = 0.5 * (samples[:-2] + samples[2:]) - samples[1:-1]
+        hessian = 2.0 * second.T @ second / self.sample_step**3
+        if not self.interpolation:
+            at_data = evaluation[self.samples :]
+            hessian += self.lam * at_data.T @ (self.weights[:, None] * at_data)
+        return hessian
+
+    @cached_property
+    def _flat_inverse(self) -> Array:
+        hessian = self.flat_hessian
+        # A alone is blind to affine motions (λ = 0): a small ridge keeps H invertible.
+        ridge = 1e-10 * np.trace(hessian) / len(hessian)
+        return np.linalg.inv(hessian + ridge * np.eye(len(hessian)))
+
+    def preconditioner(self, x: ArrayLike, gradient: ArrayLike) -> Array:
+        r"""The inverse flat Hessian applied to a gradient, across tangent spaces.
+
+        :math:`(P g)_j = \sum_k (H^{-1})_{jk}\, P_{k\to j}\, g_k`, where
+        :math:`P_{k\to j}` is the parallel transport from the k-th to the j-th free point,
+        so the operator is symmetric; it is positive definite while the free points are
+        not too far apart (it equals :math:`H^{-1}\otimes I` on ℝⁿ, where one
+        preconditioned step solves the problem).
+        """
+        x = np.asarray(x, dtype=float)
+        g = np.asarray(gradient, dtype=float)
+        M, k = self.base, len(x)
+        nd = M.ndim
+        # transport every g_k to every x_j, batched: shape (j, k, *point_shape)
+        target = np.broadcast_to(x[:, None], (k, k, *x.shape[1:]))
+        source = np.broadcast_to(x[None, :], (k, k, *x.shape[1:]))
+        moved = M.transport(source, target, np.broadcast_to(g[None, :], (k, k, *g.shape[1:])))
+        weights = self._flat_inverse.reshape(k, k, *(1,) * nd)
+        return np.sum(weights * moved, axis=1)
 
     # -- the map between free points and curves ---------------------------------
 
@@ -317,7 +384,9 @@ class FittingProblem:
             # ∇ ½λw d(B, d)² = -λ w log_B d
             grad_points[self.samples :] = -M.expand(self.lam * self.weights) * data_log
         grad_tree = de_casteljau_adjoint(M, levels, self._u, grad_points, tapes)
-        grad_control = sum_by_segment(grad_tree, self._segment, self.layout.n_segments)
+        grad_control = (self._segment_sum @ grad_tree.reshape(len(grad_tree), -1)).reshape(
+            (self.layout.n_segments, *grad_tree.shape[1:])
+        )
         return acc + data_term, self.layout.adjoint(M, control, grad_control)
 
     def gradient(self, x: ArrayLike) -> Array:

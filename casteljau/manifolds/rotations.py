@@ -1,4 +1,4 @@
-"""The rotation group SO(n) with its bi-invariant metric, scaled so that d = rotation angle."""
+"""The rotation group SO(n), n ≥ 2, with the bi-invariant metric in which d = rotation angle."""
 
 from __future__ import annotations
 
@@ -67,47 +67,115 @@ def _logm_rotation3(q: Array) -> Array:
         axis = np.take_along_axis(aat, col[:, None, None], axis=-1)[..., 0]
         axis /= np.sqrt(np.sum(axis * axis, axis=-1, keepdims=True))
         sign = np.sign(np.sum(axis * w[near_pi], axis=-1, keepdims=True))
-        axis_times_theta[near_pi] = np.where(sign == 0, 1.0, sign) * axis * theta[near_pi][..., None]
+        axis_times_theta[near_pi] = (
+            np.where(sign == 0, 1.0, sign) * axis * theta[near_pi][..., None]
+        )
     return _hat3(axis_times_theta)
 
 
+def _sym(a: Array) -> Array:
+    return 0.5 * (a + np.swapaxes(a, -1, -2))
+
+
+def _eigh_skew(omega: Array) -> tuple[Array, Array]:
+    r"""Unitary eigendecomposition of real skew matrices.
+
+    :math:`i\Omega` is Hermitian, so ``eigh`` gives real :math:`\mu` and unitary
+    :math:`U` with :math:`\Omega = U \operatorname{diag}(-i\mu) U^H` (the eigenvalues
+    of :math:`\Omega` are :math:`\mp i\theta_k` for the rotation angles of its planes,
+    and 0).  Backward stable, also for repeated or clustered eigenvalues.
+    """
+    return np.linalg.eigh(1j * omega)
+
+
+def _expm_skew(omega: Array) -> Array:
+    r""":math:`\exp(\Omega) = U \operatorname{diag}(e^{-i\mu}) U^H` of skew matrices, any size."""
+    mu, u = _eigh_skew(omega)
+    return np.real((u * np.exp(-1j * mu)[..., None, :]) @ np.conj(np.swapaxes(u, -1, -2)))
+
+
+def _logm_rotation(q: Array) -> Array:
+    r"""Principal logarithm of rotations of any size; raises where it is not unique.
+
+    A rotation is normal, so its symmetric part :math:`S = (Q + Q^\top)/2` and skew
+    part :math:`A = (Q - Q^\top)/2` commute.  On a rotation plane with angle
+    :math:`\varphi` they act as :math:`\cos\varphi\,I` and :math:`\sin\varphi\,J`,
+    and :math:`\log Q = \varphi J`.  So with :math:`S = P\operatorname{diag}(c)P^\top`
+    (real ``eigh``) and :math:`\tilde A = P^\top A P`, the column norms of
+    :math:`\tilde A` are the :math:`\sin\varphi_j` of the columns' planes,
+    :math:`\varphi_j = \operatorname{atan2}(\sin\varphi_j, c_j)`, and
+    :math:`\log Q = P\,\tilde A\,\operatorname{diag}(\varphi_j/\sin\varphi_j)\,P^\top`
+    (skew-symmetrised).  The weight :math:`\varphi/\sin\varphi` is a smooth function
+    of the eigenvalue away from -1, so clustered angles do no harm; reading the sine
+    from :math:`\tilde A` keeps the angle accurate near π.  (Only where two planes
+    both have angles near π do their eigenvalues of ``S`` cluster at -1 with a gap
+    :math:`\approx (\pi - \varphi)^2`, and the error grows to
+    :math:`\varepsilon/(\pi - \varphi)^2`.)  An eigenvalue -1 (an angle π, the cut
+    locus) raises ``ValueError``.
+    """
+    c, p = np.linalg.eigh(_sym(q))
+    pt = np.swapaxes(p, -1, -2)
+    a = pt @ _skew(q) @ p
+    s = np.sqrt(np.sum(a * a, axis=-2))
+    if np.any((s < 1e-12) & (c < 0)):
+        raise ValueError(
+            "Rotations.log: rotations differ by an angle of π, the logarithm is not unique"
+        )
+    phi = np.arctan2(s, c)
+    weight = np.where(s > 1e-300, phi / np.where(s > 1e-300, s, 1.0), 1.0)
+    return _skew(p @ (a * weight[..., None, :]) @ pt)
+
+
 class Rotations(Manifold):
-    r"""The special orthogonal group :math:`\mathrm{SO}(n)`.
+    r"""The special orthogonal group :math:`\mathrm{SO}(n)`, ``n >= 2``.
 
     Points are rotation matrices of shape ``(n, n)``.  A tangent vector at ``R``
     is stored *left-trivialised*, as the skew matrix :math:`\Omega` of
     :math:`R\Omega \in T_R\mathrm{SO}(n)`, so tangent vectors are skew ``(n, n)``
     arrays.  The metric is :math:`\langle X, Y\rangle = \tfrac12 \operatorname{tr}(X^\top Y)`,
-    in which the distance is the rotation angle:
+    in which the distance is the rotation angle (for ``n > 3`` the root sum of
+    squares of the angles of the rotation planes):
     :math:`\exp_R \Omega = R \exp(\Omega)`, :math:`\log_R S = \log(R^\top S)`,
-    :math:`d(R, S) = \angle(R^\top S)`.
+    :math:`d(R, S) = \|\log(R^\top S)\|`.  ``log`` raises ``ValueError`` where
+    :math:`R^\top S` has an eigenvalue -1 (an angle π: the cut locus).
 
     Parallel transport along :math:`R\exp(s V)` is
     :math:`\Omega \mapsto e^{-V/2}\,\Omega\,e^{V/2}`, and the curvature operator is
-    :math:`R(\cdot, V)V = -\tfrac14\operatorname{ad}_V^2`; for ``n = 3`` its
-    eigenvalues are 0 along the axis of ``V`` and :math:`\|V\|^2/4` across it.
+    :math:`R(\cdot, V)V = -\tfrac14\operatorname{ad}_V^2` (bi-invariant metric).  With
+    :math:`iV = U\operatorname{diag}(\mu)U^H`, :math:`\operatorname{ad}_V` multiplies
+    the entry :math:`(a, b)` of :math:`U^H\Omega U` by :math:`-i(\mu_a - \mu_b)`, so
+    the eigenvalues are :math:`K_{ab} = (\mu_a - \mu_b)^2/4`: for rotation angles
+    :math:`\theta_k` of ``V`` these are :math:`(\theta_a \pm \theta_b)^2/4`,
+    :math:`\theta_a^2/4` (odd ``n``, against the fixed axis) and 0 (on the maximal
+    torus of ``V``, and between fixed axes).  For ``n = 3`` that is 0 along the
+    axis of ``V`` and :math:`\|V\|^2/4` across it (closed forms, Rodrigues'
+    formula); ``SO(2)`` is flat.  Other ``n`` use batched Hermitian eigensolvers.
     """
 
     def __init__(self, n: int = 3):
         n = int(n)
-        if n != 3:
-            raise NotImplementedError(f"Rotations: only n = 3 is implemented so far, got {n}")
+        if n < 2:
+            raise ValueError(f"Rotations: n must be at least 2, got {n}")
         self.n = n
         self.point_shape = (n, n)
         self.dim = n * (n - 1) // 2
 
+    def _expm(self, omega: Array) -> Array:
+        return _expm_skew3(omega) if self.n == 3 else _expm_skew(omega)
+
     def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
-        return np.asarray(x, dtype=float) @ _expm_skew3(np.asarray(v, dtype=float))
+        return np.asarray(x, dtype=float) @ self._expm(np.asarray(v, dtype=float))
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
-        return _logm_rotation3(np.swapaxes(x, -1, -2) @ np.asarray(y, dtype=float))
+        q = np.swapaxes(x, -1, -2) @ np.asarray(y, dtype=float)
+        return _logm_rotation3(q) if self.n == 3 else _logm_rotation(q)
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         return 0.5 * np.sum(np.asarray(u) * v, axis=(-2, -1))
 
     def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
-        half = _expm_skew3(-0.5 * np.asarray(v, dtype=float))
+        half = self._expm(-0.5 * np.asarray(v, dtype=float))
         return half @ np.asarray(w, dtype=float) @ np.swapaxes(half, -1, -2)
 
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
@@ -117,9 +185,17 @@ class Rotations(Manifold):
         v = np.asarray(v, dtype=float)
         w = np.asarray(w, dtype=float)
         s = self.expand(s)
-        d2 = self.inner(x, v, v)[..., None, None]
-        along = (self.inner(x, w, v)[..., None, None] / np.where(d2 > 0, d2, 1.0)) * v
-        return s * along + beta_weight(d2 / 4.0, s) * (w - along)
+        if self.n == 2:
+            return s * w
+        if self.n == 3:
+            d2 = self.inner(x, v, v)[..., None, None]
+            along = (self.inner(x, w, v)[..., None, None] / np.where(d2 > 0, d2, 1.0)) * v
+            return s * along + beta_weight(d2 / 4.0, s) * (w - along)
+        mu, u = _eigh_skew(v)
+        uh = np.conj(np.swapaxes(u, -1, -2))
+        kappa = 0.25 * (mu[..., :, None] - mu[..., None, :]) ** 2
+        scaled = beta_weight(kappa, s) * (uh @ w @ u)
+        return _skew(np.real(u @ scaled @ uh))
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         x = self._as_points(x)
@@ -127,7 +203,8 @@ class Rotations(Manifold):
         err = np.max(np.abs(gram - np.eye(self.n)), axis=(-2, -1), initial=0.0)
         if np.any(err > atol):
             raise ValueError(
-                f"{self!r}: points must be orthogonal matrices (largest |RᵀR - I| {np.max(err):.3g})"
+                f"{self!r}: points must be orthogonal matrices "
+                f"(largest |RᵀR - I| {np.max(err):.3g})"
             )
         if np.any(np.linalg.det(x) <= 0):
             raise ValueError(f"{self!r}: points must have determinant +1")

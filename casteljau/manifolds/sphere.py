@@ -111,23 +111,25 @@ class Sphere(Manifold):
         return s * along + beta_weight(d2, s) * (w - along)
 
     def adjoint_geodesic(self, x, y, t, w, tape=None):
-        # Closed form of the generic adjoint: the geodesic runs in the plane of x and
-        # û = log_x y / d; the component of w along the geodesic keeps its length and
-        # gets the linear weight, the component normal to the plane is unchanged by
-        # transport and gets sin(d s)/sin(d).
+        # Closed form of the generic adjoint.  The geodesic runs in the plane of x and
+        # û = log_x y / d.  The component a = ⟨w, ġ⟩ of w along the unit velocity
+        # ġ = cos(td) û - sin(td) x gets the linear weight and is carried to x (as û) and
+        # to y (as cos d û - sin d x); the normal part w - a ġ is unchanged by transport
+        # and gets sin(d s)/sin d.  Collecting terms, each result is r w + α û + β x with
+        # per-point coefficients -- few full-size array operations.
         x = np.asarray(x, dtype=float)
         w = np.asarray(w, dtype=float)
         if tape is None:
             _, tape = self.geodesic_tape(x, y, t)
         cos_d, sin_d, d, unit, cos_td, sin_td = tape
         t = self.expand(t)
-        along_p = cos_td * unit - sin_td * x  # unit velocity at g(t)
-        a = _dot(w, along_p)[..., None]
-        normal = w - a * along_p
-        along_y = cos_d * unit - sin_d * x
-        sin_rest = sin_d * cos_td - cos_d * sin_td  # sin(d - td)
-        w_x = (1.0 - t) * a * unit + _sin_ratio(sin_rest, d, sin_d, 1.0 - t) * normal
-        w_y = t * a * along_y + _sin_ratio(sin_td, d, sin_d, t) * normal
+        a = cos_td * _dot(w, unit)[..., None] - sin_td * _dot(w, x)[..., None]
+        r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - t)  # sin(d - td)
+        r_y = _sin_ratio(sin_td, d, sin_d, t)
+        w_x = r_x * w + (a * (1.0 - t - r_x * cos_td)) * unit + (a * r_x * sin_td) * x
+        w_y = (
+            r_y * w + (a * (t * cos_d - r_y * cos_td)) * unit + (a * (r_y * sin_td - t * sin_d)) * x
+        )
         return w_x, w_y
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:

@@ -1,0 +1,207 @@
+"""The Grassmannian Gr(n, k) of k-dimensional subspaces of ℝⁿ, as orthonormal bases."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .base import Array, Manifold, beta_weight
+
+
+def _t(a: Array) -> Array:
+    return np.swapaxes(a, -1, -2)
+
+
+def _svd(v: ArrayLike) -> tuple[Array, Array, Array]:
+    """Thin SVD ``v = u diag(sigma) wt`` of ``(n, k)`` matrices."""
+    return np.linalg.svd(np.asarray(v, dtype=float), full_matrices=False)
+
+
+class Grassmann(Manifold):
+    r"""The Grassmann manifold :math:`\mathrm{Gr}(n, k)`, ``0 < k < n``.
+
+    **Representation.**  A point (a ``k``-dimensional subspace of
+    :math:`\mathbb R^n`) is stored as an ``(n, k)`` matrix ``X`` with orthonormal
+    columns spanning it (a Stiefel representative, unique only up to
+    :math:`X \mapsto XQ`, :math:`Q \in O(k)`).  A tangent vector at the subspace is
+    stored as its *horizontal lift at the given representative*: an ``(n, k)``
+    matrix ``V`` with :math:`X^\top V = 0`; at :math:`XQ` the same tangent vector is
+    :math:`VQ`.  The metric is the canonical one,
+    :math:`\langle U, V\rangle = \operatorname{tr}(U^\top V)`.
+
+    Every method takes tangent vectors at exactly the representatives it is given
+    and returns them there: ``log(x, y)`` is the lift at ``x`` (it depends on ``y``
+    only through its span), ``transport(x, y, w)`` and the ``y``-part of
+    ``adjoint_geodesic`` are lifts at the representative ``y`` passed in.  ``exp``
+    returns the endpoint of the *horizontal* lift of the geodesic, so
+    ``exp(x, log(x, y))`` spans the same subspace as ``y`` but is in general a
+    different matrix; compare subspaces by ``dist`` (or projectors :math:`XX^\top`),
+    not entrywise.  ``check_point`` accepts any orthonormal basis.  ``dist`` and all
+    gradients are functions of the subspaces only, which is all the curve and the
+    objective use.
+
+    **Maps** (Edelman, Arias & Smith 1998, Absil, Mahony & Sepulchre 2004).  With
+    the thin SVD :math:`V = U\Sigma W^\top`,
+
+    .. math::
+
+        \exp_X V = XW\cos(\Sigma)W^\top + U\sin(\Sigma)W^\top, \qquad
+        \log_X Y = U\arctan(\Sigma)W^\top \text{ where }
+        U\Sigma W^\top = (I - XX^\top)Y(X^\top Y)^{-1},
+
+    :math:`d(X, Y) = \|\theta\|` for the principal angles :math:`\theta_i`
+    (:math:`\cos\theta_i` the singular values of :math:`X^\top Y`, :math:`\sin\theta_i`
+    those of :math:`(I - XX^\top)Y`; evaluated by ``arctan2``).  ``log`` raises
+    ``ValueError`` where :math:`X^\top Y` is singular (a principal angle π/2: the
+    cut locus).  Parallel transport along the horizontal geodesic to
+    :math:`\exp_X V` is
+    :math:`\Delta \mapsto \Delta - (XW\sin\Sigma + U(I - \cos\Sigma))U^\top\Delta`.
+
+    **Curvature** (derived here).  Write
+    :math:`\mathrm{Gr}(n,k) = O(n)/(O(k)\times O(n-k))`; at :math:`X_0 = [I_k; 0]` the
+    horizontal vector :math:`[0; B]` is the element
+    :math:`\hat B = \begin{pmatrix}0 & -B^\top\\ B & 0\end{pmatrix}` of
+    :math:`\mathfrak m` (the curve :math:`e^{t\hat B}X_0` has velocity :math:`[0; B]`,
+    and :math:`\tfrac12\operatorname{tr}(\hat B^\top\hat C) = \operatorname{tr}(B^\top C)`).
+    The symmetric-space curvature :math:`R(\hat C, \hat B)\hat B = -[\hat B, [\hat B, \hat C]]`
+    has lower-left block :math:`BB^\top C + CB^\top B - 2BC^\top B`; by equivariance,
+    in lifts at any representative,
+
+    .. math::
+
+        \mathcal J_v(w) = R(w, v)v = vv^\top w + wv^\top v - 2vw^\top v.
+
+    (For ``k = 1``, :math:`\mathbb{RP}^{n-1}`, this is :math:`\|v\|^2 w - \langle v, w\rangle v`,
+    the unit sphere's.)  Let :math:`v = U\Sigma W^\top` be a *full* SVD
+    (``U`` ``(n, n)``, :math:`\sigma_i = 0` for ``i > k``) and :math:`w = U\tilde C W^\top`.
+    Then :math:`\mathcal J_v` maps :math:`E_{ij}` (in these coordinates) to
+    :math:`(\sigma_i^2 + \sigma_j^2)E_{ij} - 2\sigma_i\sigma_j E_{ji}`, so its
+    eigenvalues and (orthonormal) eigenvectors are
+
+    * :math:`(\sigma_i - \sigma_j)^2` on :math:`(E_{ij} + E_{ji})/\sqrt2` and
+      :math:`(\sigma_i + \sigma_j)^2` on :math:`(E_{ij} - E_{ji})/\sqrt2`, ``i < j <= k``;
+    * 0 on :math:`E_{ii}` (the flat containing ``v``);
+    * :math:`\sigma_j^2` on :math:`E_{ij}`, ``i > k`` (directions leaving the span of ``v``).
+
+    :math:`\mathcal J_v` is Frobenius-symmetric on all ``(n, k)`` matrices and
+    maps horizontal ones to horizontal ones, so applying :math:`\beta(\mathcal J_v, s)`
+    through this eigenbasis is exact on lifts even though ``U`` need not be
+    horizontal; the ``i > k`` block is handled without forming it, as
+    :math:`(I - U_kU_k^\top)\,w\,W\operatorname{diag}(\beta(\sigma_j^2, s))W^\top`.
+    The eigenvalues lie in :math:`[0, 2\|v\|^2]` (sectional curvatures in [0, 2]).
+    """
+
+    def __init__(self, n: int, k: int):
+        n, k = int(n), int(k)
+        if not 0 < k < n:
+            raise ValueError(f"Grassmann: need 0 < k < n, got n = {n}, k = {k}")
+        self.n = n
+        self.k = k
+        self.point_shape = (n, k)
+        self.dim = k * (n - k)
+
+    def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        u, sigma, wt = _svd(v)
+        y = (x @ _t(wt)) * np.cos(sigma)[..., None, :] @ wt + (u * np.sin(sigma)[..., None, :]) @ wt
+        # one Newton step towards the polar factor keeps the columns orthonormal
+        return y @ (1.5 * np.eye(self.k) - 0.5 * (_t(y) @ y))
+
+    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        m = _t(x) @ y
+        cosines = np.linalg.svd(m, compute_uv=False)
+        if np.any(cosines[..., -1] < 1e-12):
+            raise ValueError(
+                "Grassmann.log: the subspaces have a principal angle π/2, "
+                "the logarithm is not unique"
+            )
+        b = y - x @ m  # (I - X X^T) Y
+        tangent = _t(np.linalg.solve(_t(m), _t(b)))  # B M^{-1} = U tan(Θ) W^T
+        u, tan, wt = _svd(tangent)
+        return self.to_tangent(x, (u * np.arctan(tan)[..., None, :]) @ wt)
+
+    def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        m = _t(x) @ y
+        cosines = np.linalg.svd(m, compute_uv=False)[..., ::-1]  # ascending
+        sines = np.linalg.svd(y - x @ m, compute_uv=False)  # descending
+        theta = np.arctan2(sines, cosines)
+        return np.sqrt(np.sum(theta * theta, axis=-1))
+
+    def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
+        return np.sum(np.asarray(u) * v, axis=(-2, -1))
+
+    def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        w = np.asarray(w, dtype=float)
+        u, sigma, wt = _svd(v)
+        moved = (x @ _t(wt)) * np.sin(sigma)[..., None, :] + u * (1.0 - np.cos(sigma))[..., None, :]
+        return w - moved @ (_t(u) @ w)
+
+    def _align(self, y_from: Array, y_to: Array, w: Array) -> Array:
+        """Re-express a lift at the representative ``y_from`` at ``y_to`` (same subspace)."""
+        y_to = np.asarray(y_to, dtype=float)
+        return self.to_tangent(y_to, w @ (_t(y_from) @ y_to))
+
+    def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        """Parallel transport to the lift at the given representative ``y``."""
+        v = self.log(x, y)
+        return self._align(self.exp(x, v), y, self.transport_direction(x, v, w))
+
+    def adjoint_geodesic(
+        self, x: ArrayLike, y: ArrayLike, t: ArrayLike, w: ArrayLike, tape: object = None
+    ) -> tuple[Array, Array]:
+        """The generic adjoint differentials, with the ``y``-part lifted at ``y`` itself.
+
+        ``w`` is a lift at the representative :meth:`geodesic` returns.  The generic
+        formula gives the ``y``-part at the horizontal endpoint
+        :math:`\\exp_x(\\log_x y) = yQ`; it is moved to the representative ``y``.
+        The tape (``None``: the default :meth:`geodesic_tape` is kept) is not used.
+        """
+        w_x, w_y = super().adjoint_geodesic(x, y, t, w)
+        end = self.exp(x, self.log(x, y))
+        return w_x, self._align(end, y, w_y)
+
+    def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
+        w = np.asarray(w, dtype=float)
+        s = self.expand(s)
+        u, sigma, wt = _svd(v)
+        wm = _t(wt)
+        c = _t(u) @ w @ wm  # coordinates in the span of v, (k, k)
+        rest = w - u @ (_t(u) @ w)  # the part leaving the span of v
+        minus = beta_weight((sigma[..., :, None] - sigma[..., None, :]) ** 2, s)
+        plus = beta_weight((sigma[..., :, None] + sigma[..., None, :]) ** 2, s)
+        sym = 0.5 * (c + _t(c))
+        scaled = minus * sym + plus * (c - sym)
+        across = beta_weight(sigma**2, s[..., 0])  # s has shape (..., 1, 1)
+        return u @ scaled @ wt + (rest @ wm) * across[..., None, :] @ wt
+
+    def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
+        x = self._as_points(x)
+        err = np.max(np.abs(_t(x) @ x - np.eye(self.k)), axis=(-2, -1), initial=0.0)
+        if np.any(err > atol):
+            raise ValueError(
+                f"{self!r}: points must be (n, k) matrices with orthonormal columns "
+                f"(largest |XᵀX - I| {np.max(err):.3g})"
+            )
+        return x
+
+    def project(self, x: ArrayLike) -> Array:
+        """The nearest orthonormal basis (polar factor :math:`UV^\\top` of the SVD)."""
+        u, _, vt = _svd(x)
+        return u @ vt
+
+    def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        v = np.asarray(v, dtype=float)
+        return v - x @ (_t(x) @ v)
+
+    def random_point(self, rng: np.random.Generator, size=()) -> Array:
+        size = (size,) if np.isscalar(size) else tuple(size)
+        return self.project(rng.standard_normal(size + self.point_shape))
+
+    def __repr__(self) -> str:
+        return f"Grassmann({self.n}, {self.k})"
