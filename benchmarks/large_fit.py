@@ -61,7 +61,8 @@ def main() -> None:
         per100 = took / max(result.iterations, 1) * 100
         print(
             f"  {solver:17s} {result.iterations:4d} it. {took:6.2f} s "
-            f"({per100:5.2f} s / 100 it.)  F = {result.cost:.8g}  peak memory {peak / 2**20:.1f} MiB"
+            f"({per100:5.2f} s / 100 it.)  F = {result.cost:.8g}  "
+            f"peak memory {peak / 2**20:.1f} MiB"
             f"  [{result.reason}]"
         )
 

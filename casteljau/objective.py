@@ -249,22 +249,19 @@ class FittingProblem:
     def preconditioner(self, x: ArrayLike, gradient: ArrayLike) -> Array:
         r"""The inverse flat Hessian applied to a gradient, across tangent spaces.
 
-        :math:`(P g)_j = \sum_k (H^{-1})_{jk}\, P_{k\to j}\, g_k`, where
-        :math:`P_{k\to j}` is the parallel transport from the k-th to the j-th free point,
-        so the operator is symmetric; it is positive definite while the free points are
-        not too far apart (it equals :math:`H^{-1}\otimes I` on ℝⁿ, where one
-        preconditioned step solves the problem).
+        :math:`(Pg)_j = \sum_k (H^{-1})_{jk}\, \Pi_j g_k` with :math:`H` the
+        :attr:`flat_hessian` and :math:`\Pi_j` = ``to_tangent(x_j, ·)``, the vector
+        transport by projection onto :math:`T_{x_j}\mathcal M` (Absil, Mahony & Sepulchre
+        2008, §8.1.3): cheap, defined for any two points (parallel transport is not,
+        between far-apart control points), and exact on ℝⁿ, where
+        :math:`P = \operatorname{Hess}F^{-1}` and one preconditioned step solves the
+        problem.  Solvers use it as the initial inverse Hessian (L-BFGS) or as the
+        preconditioner of conjugate gradients.
         """
         x = np.asarray(x, dtype=float)
         g = np.asarray(gradient, dtype=float)
-        M, k = self.base, len(x)
-        nd = M.ndim
-        # transport every g_k to every x_j, batched: shape (j, k, *point_shape)
-        target = np.broadcast_to(x[:, None], (k, k, *x.shape[1:]))
-        source = np.broadcast_to(x[None, :], (k, k, *x.shape[1:]))
-        moved = M.transport(source, target, np.broadcast_to(g[None, :], (k, k, *g.shape[1:])))
-        weights = self._flat_inverse.reshape(k, k, *(1,) * nd)
-        return np.sum(weights * moved, axis=1)
+        mixed = np.tensordot(self._flat_inverse, g, axes=1)  # Σ_k (H⁻¹)_jk g_k, ambient
+        return self.base.to_tangent(x, mixed)
 
     # -- the map between free points and curves ---------------------------------
 

@@ -61,6 +61,8 @@ _APPROXIMATE_WOLFE = 1e-10
 # predicted relative decrease below which a failed line search counts as converged
 # (the cost is at its rounding floor; see ``minimize``)
 FLOOR_TOLERANCE = 1e-10
+# line-search evaluations allowed when the predicted decrease is already at that floor
+_FLOOR_EVALUATIONS = 4
 
 
 # ---------------------------------------------------------------------------
@@ -472,8 +474,28 @@ class _WolfeMethod(_Method):
         if int(self.max_line_search_evaluations) < 1:
             raise ValueError("minimize: max_line_search_evaluations must be at least 1")
 
+    def _precondition(self, x: Array, g: Array) -> Array | None:
+        r""":math:`Pg` from the problem's ``preconditioner(x, g)``, or ``None``.
+
+        ``None`` when the option ``precondition`` is off, the problem has none, or
+        :math:`Pg` is not a descent direction (:math:`\langle g, Pg\rangle \le 0`, possible
+        for a preconditioner that is only positive definite near the optimum).
+        """
+        apply = getattr(self.ev.problem, "preconditioner", None)
+        if not self.precondition or apply is None:
+            return None
+        z = self.M.to_tangent(x, np.asarray(apply(x, g), dtype=float))
+        if not np.all(np.isfinite(z)) or not self._inner(x, g, z) > 0.0:
+            return None
+        return z
+
     def _search(self, x, f, eta, slope, alpha0) -> _Step | None:
         self.predicted_decrease = max(self.predicted_decrease, -alpha0 * slope)
+        evaluations = int(self.max_line_search_evaluations)
+        if -alpha0 * slope <= FLOOR_TOLERANCE * max(abs(f), _TINY):
+            # the predicted decrease is at the cost's rounding floor: a few trials, not
+            # max_line_search_evaluations of them, tell whether any decrease is left
+            evaluations = min(evaluations, _FLOOR_EVALUATIONS)
         return _wolfe(
             self.ev,
             x,
@@ -483,7 +505,7 @@ class _WolfeMethod(_Method):
             alpha0,
             self.wolfe_c1,
             self.wolfe_c2,
-            int(self.max_line_search_evaluations),
+            evaluations,
         )
 
     def _descent_slope(self, x, g, eta, gnorm) -> float | None:
@@ -492,13 +514,19 @@ class _WolfeMethod(_Method):
         enorm = math.sqrt(max(self._inner(x, eta, eta), 0.0))
         return slope if slope < -_DESCENT_COSINE * gnorm * enorm else None
 
-    def _steepest(self, x, f, g, gnorm, scale: float = math.nan) -> _Step | None:
-        r"""Search along -grad.
+    def _steepest(
+        self, x, f, g, gnorm, scale: float = math.nan, z: Array | None = None
+    ) -> _Step | None:
+        r"""Search along -grad, or along the preconditioned :math:`-z = -Pg` when given.
 
-        First trial step :math:`\alpha_0` = ``scale`` (an inverse curvature estimate from
-        earlier steps) when known, else :math:`\min(1, \ell_0/\|g\|)`, a step of length
-        :math:`\min(\|g\|, \ell_0)`, :math:`\ell_0` = ``initial_step_length``.
+        First trial step :math:`\alpha_0 = 1` for :math:`-Pg` (a Newton step when
+        :math:`P \approx \operatorname{Hess}F^{-1}`); for -grad, ``scale`` (an inverse
+        curvature estimate from earlier steps) when known, else
+        :math:`\min(1, \ell_0/\|g\|)`, a step of length :math:`\min(\|g\|, \ell_0)`,
+        :math:`\ell_0` = ``initial_step_length``.
         """
+        if z is not None:
+            return self._search(x, f, -z, -self._inner(x, g, z), 1.0)
         if math.isfinite(scale) and scale > 0.0:
             alpha0 = scale
         else:
@@ -510,6 +538,7 @@ class _LBFGS(_WolfeMethod):
     name = "lbfgs"
     options: ClassVar[dict[str, Any]] = {
         "memory": 10,
+        "precondition": True,
         "wolfe_c1": 1e-4,
         "wolfe_c2": 0.9,
         "initial_step_length": 1.0,
@@ -521,17 +550,19 @@ class _LBFGS(_WolfeMethod):
         if int(self.memory) < 1:
             raise ValueError(f"minimize: memory must be at least 1, got {self.memory}")
         self.pairs: list[tuple[Array, Array, float]] = []  # (s, y, <s, y>) at the iterate
+        self.gamma = math.nan  # scaling of H⁰ = γP (or γ id), from the newest pair
+        self.gamma_preconditioned = False
 
     def _direction(self, x: Array, g: Array) -> Array:
-        r"""Two-loop recursion, :math:`\eta = -H_k\operatorname{grad}F(x_k)`."""
+        r"""Two-loop recursion: :math:`\eta = -H_k\operatorname{grad}F`, :math:`H^0 = \gamma P`."""
         q = g.copy()
         coefficients = []
         for s, y, sy in reversed(self.pairs):
             a = self._inner(x, s, q) / sy
             coefficients.append(a)
             q -= a * y
-        _, y, sy = self.pairs[-1]
-        r = (sy / self._inner(x, y, y)) * q
+        z = self._precondition(x, q) if self.gamma_preconditioned else None
+        r = self.gamma * (q if z is None else z)
         for (s, y, sy), a in zip(self.pairs, reversed(coefficients), strict=True):
             r += (a - self._inner(x, y, r) / sy) * s
         return -r
@@ -546,12 +577,14 @@ class _LBFGS(_WolfeMethod):
             if slope is not None:
                 step = self._search(x, f, eta, slope, 1.0)
             if step is None:  # not a descent direction, or the search failed: restart
-                _, y, sy = self.pairs[-1]
-                scale = sy / self._inner(x, y, y)
+                scale = self.gamma
                 self.pairs.clear()
                 self.restarts += 1
         if step is None:
-            step = self._steepest(x, f, g, gnorm, scale)
+            z = self._precondition(x, g)
+            step = self._steepest(x, f, g, gnorm, scale, z)
+            if step is None and z is not None:  # a poor preconditioner: plain gradient
+                step = self._steepest(x, f, g, gnorm, scale)
         if step is None:
             return None
         # carry the memory to the new iterate and add the newest pair
@@ -564,6 +597,12 @@ class _LBFGS(_WolfeMethod):
             ss, yy = self._inner(step.x, s, s), self._inner(step.x, y, y)
             if yy > 0.0 and sy > _CURVATURE_COSINE * math.sqrt(ss * yy):
                 self.pairs.append((s, y, sy))
+        if self.pairs:
+            # γ = <s, y>/<y, P y> of the newest pair (1 on a quadratic with P = Hess⁻¹)
+            _, y, sy = self.pairs[-1]
+            py = self._precondition(step.x, y)
+            self.gamma_preconditioned = py is not None
+            self.gamma = sy / self._inner(step.x, y, y if py is None else py)
         return step
 
 
@@ -572,6 +611,7 @@ class _CG(_WolfeMethod):
     options: ClassVar[dict[str, Any]] = {
         "restart_every": None,
         "beta_rule": "polak_ribiere",
+        "precondition": True,
         "wolfe_c1": 1e-4,
         "wolfe_c2": 0.1,
         "initial_step_length": 1.0,
@@ -592,6 +632,9 @@ class _CG(_WolfeMethod):
         # (P eta, beta, alpha, slope, curvature) of the last step, transported to the iterate
         self.previous: tuple[Array, float, float, float, float] | None = None
         self.since_restart = 0
+        if self.beta_rule == "hager_zhang":  # preconditioned only with PR+
+            self.precondition = False
+        self.z: tuple[Array, Array | None] | None = None  # (point, P grad there)
 
     def _initial_alpha(self, x, eta, slope) -> float:
         """First trial step: minimiser of the model with the last step's curvature."""
@@ -602,13 +645,22 @@ class _CG(_WolfeMethod):
             alpha0 = alpha_prev * slope_prev / slope
         return alpha0 if math.isfinite(alpha0) and alpha0 > 0.0 else 1.0
 
+    def _preconditioned(self, x: Array, g: Array) -> Array | None:
+        """:math:`Pg` at ``x``: kept from the previous step when ``x`` is its end point."""
+        if self.z is not None and self.z[0] is x:
+            return self.z[1]
+        return self._precondition(x, g)
+
     def step(self, x, f, g, gnorm):
         self.predicted_decrease = 0.0
         step = None
         slope = None
+        pg = self._preconditioned(x, g)  # None: plain gradient
+        d = g if pg is None else pg
+        gd = gnorm**2 if pg is None else self._inner(x, g, pg)
         if self.previous is not None and self.since_restart < int(self.restart_every):
             eta_t, beta = self.previous[:2]
-            eta = -g + beta * eta_t
+            eta = -d + beta * eta_t
             slope = self._descent_slope(x, g, eta, gnorm)
             if slope is not None:
                 step = self._search(x, f, eta, slope, self._initial_alpha(x, eta, slope))
@@ -617,32 +669,40 @@ class _CG(_WolfeMethod):
         if step is None:
             self.since_restart = 0
             curvature = self.previous[4] if self.previous is not None else 0.0
-            step = self._steepest(x, f, g, gnorm, 1.0 / curvature if curvature > 0 else math.nan)
+            scale = 1.0 / curvature if curvature > 0 else math.nan
+            step = self._steepest(x, f, g, gnorm, scale, pg)
+            slope = -gd
+            if step is None and pg is not None:  # a poor preconditioner: plain gradient
+                step = self._steepest(x, f, g, gnorm, scale)
+                d, gd, slope = g, gnorm**2, -(gnorm**2)
             if step is None:
                 return None
-            slope = -(gnorm**2)
         self.since_restart += 1
-        z, g_new = step.x, step.gradient
+        x_new, g_new = step.x, step.gradient
         g_t = self._transport(x, step, g)
         eta_t = self._transport(x, step, step.eta)
         s_t = step.alpha * eta_t
         y = g_new - g_t
+        pg_new = self._precondition(x_new, g_new)
+        self.z = (x_new, pg_new)
         if self.beta_rule == "polak_ribiere":
-            # PR+: beta = max(0, <g+, g+ - P g> / <g, g>)
-            beta = max(0.0, self._inner(z, g_new, y) / gnorm**2)
+            # PR+ (preconditioned): beta = max(0, <P g+, g+ - T g> / <g, P g>)
+            d_new = g_new if pg_new is None else pg_new
+            beta = max(0.0, self._inner(x_new, d_new, y) / gd)
         else:
             # Hager–Zhang (2005), eq. (1.5)-(1.6)
-            ey = self._inner(z, eta_t, y)
+            ey = self._inner(x_new, eta_t, y)
             if ey > 0.0:  # guaranteed by the Wolfe conditions; restart-like otherwise
-                yy = self._inner(z, y, y)
-                beta = self._inner(z, y, g_new) - 2.0 * yy * self._inner(z, eta_t, g_new) / ey
+                yy = self._inner(x_new, y, y)
+                beta = self._inner(x_new, y, g_new)
+                beta -= 2.0 * yy * self._inner(x_new, eta_t, g_new) / ey
                 beta /= ey
-                enorm = math.sqrt(self._inner(z, eta_t, eta_t))
+                enorm = math.sqrt(self._inner(x_new, eta_t, eta_t))
                 beta = max(beta, -1.0 / (enorm * min(0.01, gnorm)))
             else:
                 beta = 0.0
-        ss = self._inner(z, s_t, s_t)
-        curvature = self._inner(z, s_t, y) / ss if ss > 0.0 else 0.0
+        ss = self._inner(x_new, s_t, s_t)
+        curvature = self._inner(x_new, s_t, y) / ss if ss > 0.0 else 0.0
         self.previous = (eta_t, beta, step.alpha, slope, curvature)
         return step
 

@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_gradient import finite_difference_check
 
+import casteljau
+from casteljau import FittingProblem
 from casteljau.manifolds import (
     SPD,
     Euclidean,
@@ -445,3 +448,108 @@ def test_product_layout_and_special_euclidean():
         m.check_point(np.array([1.0, 1.0, 0.0, 0.0, 0.0]))
     with pytest.raises(ValueError):
         Product()
+
+
+# -- the fitting objective on every manifold -------------------------------------------
+
+
+def _noisy_path(m: Manifold, rng, t, length=0.6, noise=0.15):
+    """Points near a geodesic of the given length over ``t``: every log is well defined.
+
+    Each data point is moved off the geodesic by a random tangent vector of norm
+    ``noise``, so all data lie within ``length + noise`` of the first point.
+    """
+    base = m.random_point(rng)
+    direction = _scaled(m, base, m.random_tangent(base, rng), length)
+    s = (t - t[0]) / (t[-1] - t[0])
+    path = m.exp(np.broadcast_to(base, (len(t), *m.point_shape)), m.expand(s) * direction)
+    offsets = np.stack([m.random_tangent(p, rng) for p in path])
+    return m.exp(path, _scaled(m, path, offsets, np.full(len(t), noise)))
+
+
+def _fd_problem(m: Manifold, rng, degree, lam, segments):
+    """Data at non-uniform knots (one point per knot), fitting or interpolation."""
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.4, 1.6, segments))])
+    data = _noisy_path(m, rng, t)
+    return FittingProblem(m, data, t, lam=lam, degree=degree, samples=20 * segments + 1)
+
+
+def _off_knot_fd_problem(m: Manifold, rng, degree, segments, n_data=7):
+    """Explicit non-uniform knots, data at random times in between, random weights."""
+    knots = np.concatenate([[0.0], np.cumsum(rng.uniform(0.4, 1.6, segments))])
+    t = np.sort(rng.uniform(knots[0], knots[-1], n_data))
+    data = _noisy_path(m, rng, t)
+    return FittingProblem(
+        m,
+        data,
+        t,
+        lam=3.0,
+        degree=degree,
+        samples=20 * segments + 1,
+        knots=knots,
+        weights=rng.uniform(0.2, 2.0, n_data),
+    )
+
+
+def _fd_error(problem, rng):
+    """``finite_difference_check`` with a moved start and a step suited to every manifold.
+
+    ``spread`` scales an unnormalised random tangent: divided by the root of the
+    dimension, the moved start stays a modest distance from the data.  The step
+    is 1e-4: A is a sum of squared second differences over Δs³, so rounding in
+    the logs (larger for ill-conditioned SPD points) dominates a step of 1e-5,
+    while the truncation error of 1e-4 is about 1e-9 relative.
+    """
+    spread = 0.1 / np.sqrt(problem.base.dim)
+    return finite_difference_check(problem, rng, eps=1e-4, spread=spread)
+
+
+@pytest.mark.parametrize("lam", [7.5, np.inf], ids=["fit", "interp"])
+@pytest.mark.parametrize("degree", [2, 3, 4, 5])
+@pytest.mark.parametrize("m", MANIFOLDS)
+def test_objective_gradient(m, degree, lam):
+    rng = _rng(m, degree + (0 if np.isinf(lam) else 10))
+    for segments in (1, 3):
+        err = _fd_error(_fd_problem(m, rng, degree, lam, segments), rng)
+        assert err < 1e-6, f"{segments} segments: relative error {err:.2e}"
+
+
+@pytest.mark.parametrize("degree", [2, 3, 4, 5])
+@pytest.mark.parametrize("m", MANIFOLDS)
+def test_objective_gradient_off_knot(m, degree):
+    rng = _rng(m, 20 + degree)
+    for segments in (1, 3):
+        err = _fd_error(_off_knot_fd_problem(m, rng, degree, segments), rng)
+        assert err < 1e-6, f"{segments} segments: relative error {err:.2e}"
+
+
+def _along(m: Manifold, x, y, t):
+    """The geodesic through ``x`` (at 0) and ``y`` (at 1) at the times ``t``."""
+    shape = (len(t), *m.point_shape)
+    return m.geodesic(np.broadcast_to(x, shape), np.broadcast_to(y, shape), t)
+
+
+@pytest.mark.parametrize("perturbed", [False, True], ids=["start", "perturbed"])
+@pytest.mark.parametrize("times", [[0.0, 1.0, 2.0], [0.0, 0.6, 2.0]], ids=["equal", "uneven"])
+@pytest.mark.parametrize("m", MANIFOLDS)
+def test_interpolating_a_geodesic_gives_the_geodesic(m, times, perturbed):
+    """Data on one geodesic (at its own parameter values): the interpolant is that geodesic.
+
+    The default start is already the geodesic (central differences are exact along
+    it); the perturbed start makes the solver find it.
+    """
+    rng = _rng(m, 30)
+    t = np.array(times)
+    x = m.random_point(rng)
+    y = m.exp(x, _scaled(m, x, m.random_tangent(x, rng), 0.5))
+    data = _along(m, x, y, t)
+    init = None
+    if perturbed:
+        problem = FittingProblem(m, data, t, lam=np.inf, samples=201)
+        start = problem.initial_point()
+        n = problem.manifold
+        init = n.exp(start, 0.05 / np.sqrt(m.dim) * n.random_tangent(start, rng))
+    result = casteljau.interpolate(m, data, t, samples=201, init=init)
+    assert result.acceleration <= 1e-10, result.reason
+    s = np.linspace(t[0], t[-1], 201)
+    assert np.max(m.dist(result.curve(s), _along(m, x, y, s))) <= 1e-6
