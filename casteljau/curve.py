@@ -56,19 +56,20 @@ def de_casteljau(
 ) -> tuple[list[Array], list[object]]:
     r"""De Casteljau's algorithm with geodesics, batched over curves.
 
-    ``control`` has shape ``(S, K+1, *point_shape)`` (one Bézier curve of degree
-    ``K`` per evaluation) and ``u`` shape ``(S,)``.  Returns the levels
-    :math:`x^{[0]}, \dots, x^{[K]}` of eq. (3),
+    ``control`` has shape ``(K+1, S, *point_shape)``: control point ``j`` of each of
+    ``S`` Bézier curves of degree ``K`` (level-major, so that the two ends of every
+    geodesic of a level are contiguous blocks), and ``u`` shape ``(S,)``.  Returns the
+    levels :math:`x^{[0]}, \dots, x^{[K]}` of eq. (3),
     :math:`x_i^{[k]} = g(u; x_i^{[k-1]}, x_{i+1}^{[k-1]})`, level ``k`` of shape
-    ``(S, K+1-k, *point_shape)``; the curve points are ``levels[-1][:, 0]``.
+    ``(K+1-k, S, *point_shape)``; the curve points are ``levels[-1][0]``.
     Also returns the geodesics' tapes (:meth:`Manifold.geodesic_tape`), one per
     level step, for :func:`de_casteljau_adjoint`.
     """
-    u = np.asarray(u, dtype=float)[:, None]
+    u = np.asarray(u, dtype=float)[None, :]
     levels, tapes = [control], []
-    for _ in range(control.shape[1] - 1):
+    for _ in range(control.shape[0] - 1):
         level = levels[-1]
-        point, tape = manifold.geodesic_tape(level[:, :-1], level[:, 1:], u)
+        point, tape = manifold.geodesic_tape(level[:-1], level[1:], u)
         levels.append(point)
         tapes.append(tape)
     return levels, tapes
@@ -84,21 +85,27 @@ def de_casteljau_adjoint(
     r"""Backward pass through the De Casteljau tree (paper, Theorem 7, section 4.2).
 
     ``cotangent`` (shape ``(S, *point_shape)``) is a gradient at the curve points
-    ``levels[-1][:, 0]``.  Every geodesic :math:`g(u; a, b)` of the tree sends the
+    ``levels[-1][0]``.  Every geodesic :math:`g(u; a, b)` of the tree sends the
     cotangent at its point to ``a`` and ``b`` through the adjoint differentials
     :math:`(D_a g)^*` and :math:`(D_b g)^*`; the contributions that meet at a
     point are summed.  Returns the gradient with respect to the control points,
-    shape ``(S, K+1, *point_shape)``.
+    level-major like ``levels[0]``: shape ``(K+1, S, *point_shape)``.
     """
-    u = np.asarray(u, dtype=float)[:, None]
-    w = cotangent[:, None]
+    u = np.asarray(u, dtype=float)[None, :]
+    w = cotangent[None]
     tapes = [None] * (len(levels) - 1) if tapes is None else tapes
     for level, tape in zip(reversed(levels[:-1]), reversed(tapes), strict=True):
-        w_start, w_end = adjoint_with_tape(manifold, level[:, :-1], level[:, 1:], u, w, tape)
-        w = np.zeros(level.shape)
-        w[:, :-1] += w_start
-        w[:, 1:] += w_end
+        w_start, w_end = adjoint_with_tape(manifold, level[:-1], level[1:], u, w, tape)
+        w = np.empty(level.shape)
+        w[:-1] = w_start
+        w[-1] = 0.0
+        w[1:] += w_end
     return w
+
+
+def gather_control(control: Array, segment: Array) -> Array:
+    """Level-major control points ``(K+1, S, *point_shape)`` of the segments ``segment``."""
+    return np.moveaxis(control, 1, 0)[:, segment]
 
 
 def segment_sum_matrix(segment: Array, n_segments: int) -> sparse.csr_matrix:
@@ -189,7 +196,8 @@ class BezierCurve:
                 "(pass extrapolate=True to continue the end segments)"
             )
         segment, u = locate(self.knots, t)
-        points = de_casteljau(self.manifold, self.control_points[segment], u)[0][-1][:, 0]
+        levels, _ = de_casteljau(self.manifold, gather_control(self.control_points, segment), u)
+        points = levels[-1][0]
         return points[0] if scalar else points
 
     def sample(self, n: int = 201) -> tuple[Array, Array]:

@@ -123,7 +123,7 @@ class Case:
 
     name: str
     paper: float
-    reference: float
+    reference: float | None  # None: printed for comparison, not a verified reference
     compute: Callable[..., float]
     rtol: float = 1e-5
     note: str = ""
@@ -141,7 +141,11 @@ def _optimum(manifold, data, lam, samples, init=None, part="cost", **options) ->
 
 
 def cases() -> list[Case]:
-    """Every case of the design notes' reference table (section 3)."""
+    """Every case of the design notes' reference table (section 3), and Table 1's other rows.
+
+    Rows with ``reference=None`` are Table 1 values that neither we nor the design notes'
+    independent check reproduce; they are printed beside ours, not asserted.
+    """
     S2, inf = Sphere(2), np.inf
     t1 = curve_table1()
     return [
@@ -176,6 +180,16 @@ def cases() -> list[Case]:
             rtol=1e-2,
             note="paper prints 0.0010",
         ),
+        *[
+            Case(
+                f"S² Table 1 λ={lam:g} A part, N=100",
+                paper,
+                None,
+                _optimum(S2, DATA_TABLE1, lam, 100, t1, part="acceleration"),
+                note="not reproduced; no verified reference",
+            )
+            for lam, paper in [(1.0, 0.0733), (0.01, 1.0814e-5), (0.001, 1.6240e-7)]
+        ],
         Case(
             "S² Julia tutorial initial F, λ=10, N=101",
             10.647244,

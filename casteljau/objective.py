@@ -35,6 +35,7 @@ from .curve import (
     C1Layout,
     de_casteljau,
     de_casteljau_adjoint,
+    gather_control,
     locate,
     segment_sum_matrix,
     validate_knots,
@@ -345,8 +346,8 @@ class FittingProblem:
 
     def _forward(self, x: Array):
         control = self.control_points(x)
-        levels, tapes = de_casteljau(self.base, control[self._segment], self._u)
-        points = levels[-1][:, 0]
+        levels, tapes = de_casteljau(self.base, gather_control(control, self._segment), self._u)
+        points = levels[-1][0]
         samples = points[: self.samples]
         mid, residual, acc = _acceleration_terms(self.base, samples, self.sample_step)
         if self.interpolation:
@@ -381,8 +382,9 @@ class FittingProblem:
             # ∇ ½λw d(B, d)² = -λ w log_B d
             grad_points[self.samples :] = -M.expand(self.lam * self.weights) * data_log
         grad_tree = de_casteljau_adjoint(M, levels, self._u, grad_points, tapes)
-        grad_control = (self._segment_sum @ grad_tree.reshape(len(grad_tree), -1)).reshape(
-            (self.layout.n_segments, *grad_tree.shape[1:])
+        per_evaluation = np.moveaxis(grad_tree, 0, 1).reshape(len(self._u), -1)  # (S, ...)
+        grad_control = (self._segment_sum @ per_evaluation).reshape(
+            (self.layout.n_segments, *grad_tree.shape[0:1], *grad_tree.shape[2:])
         )
         return acc + data_term, self.layout.adjoint(M, control, grad_control)
 

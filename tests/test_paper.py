@@ -104,7 +104,11 @@ def test_so3_optimum():
 
 def test_experiments_table_matches_references():
     """The printed reproduction table agrees with the references (fast cases only)."""
-    fast = [c for c in cases() if "1601" not in c.name and "SO(3)" not in c.name]
+    fast = [
+        c
+        for c in cases()
+        if "1601" not in c.name and "SO(3)" not in c.name and c.reference is not None
+    ]
     for case in fast:
         value = case.compute()
         if case.digits is not None:
