@@ -33,6 +33,7 @@ paper: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/objective.py
 	$(BIN)/python benchmarks/solvers.py
+	$(BIN)/python benchmarks/large_fit.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

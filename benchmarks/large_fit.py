@@ -42,8 +42,30 @@ def main() -> None:
     per_eval = (time.perf_counter() - start) / 20
     print(f"{args.points} points on S², {args.segments} cubic segments, N = {args.samples}")
     print(f"  one cost+gradient: {per_eval * 1e3:.2f} ms")
-    for solver in ("lbfgs", "cg", "gradient_descent"):
+    print("  peak memory of one cost+gradient (linear in points + samples):")
+    for scale in (0.5, 1, 2):
+        m, n = int(args.points * scale), int((args.samples - 1) * scale) + 1
+        t_s, d_s = noisy_track(m, rng)
+        p_s = FittingProblem(S2, d_s, t_s, lam=10.0, segments=args.segments, samples=n)
+        x_s = p_s.initial_point()
         tracemalloc.start()
+        p_s.cost_and_gradient(x_s)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        print(f"    {m:6d} points, N = {n:6d}: {peak / 2**20:7.1f} MiB")
+    # Whole fits, then the per-iteration cost: (fit time - set-up) / iterations, the
+    # set-up being the problem, its start point and its preconditioner.
+    start = time.perf_counter()
+    setup = FittingProblem(S2, data, t, lam=10.0, segments=args.segments, samples=args.samples)
+    setup.preconditioner(setup.initial_point(), setup.initial_point())
+    setup_time = time.perf_counter() - start
+    print(f"  set-up (problem, start, preconditioner): {setup_time:.3f} s")
+    for solver, options in [
+        ("lbfgs", {}),
+        ("cg", {}),
+        ("lbfgs", {"precondition": False}),
+        ("gradient_descent", {}),
+    ]:
         start = time.perf_counter()
         result = fit(
             S2,
@@ -53,17 +75,16 @@ def main() -> None:
             segments=args.segments,
             samples=args.samples,
             solver=solver,
-            max_iterations=100,
+            max_iterations=300,
+            **options,
         )
         took = time.perf_counter() - start
-        peak = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
-        per100 = took / max(result.iterations, 1) * 100
+        per100 = (took - setup_time) / max(result.iterations, 1) * 100
+        label = solver + ("" if options.get("precondition", True) else " (no precond.)")
         print(
-            f"  {solver:17s} {result.iterations:4d} it. {took:6.2f} s "
-            f"({per100:5.2f} s / 100 it.)  F = {result.cost:.8g}  "
-            f"peak memory {peak / 2**20:.1f} MiB"
-            f"  [{result.reason}]"
+            f"  {label:26s} {result.iterations:4d} it. {took:6.2f} s in all, "
+            f"{per100:5.2f} s / 100 it., {result.solver.cost_evaluations} evaluations, "
+            f"F = {result.cost:.10g} [{'converged' if result.converged else 'NOT converged'}]"
         )
 
 

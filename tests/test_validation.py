@@ -68,3 +68,19 @@ def test_bad_init_is_rejected():
         fit(Sphere(2), problem_data, samples=100, init=BezierCurve(Sphere(2), control))
     with pytest.raises(ValueError, match="interpolate"):
         fit(Sphere(2), Sphere(2).project(DATA + 0.1), lam=np.inf, samples=100, init=curve)
+
+
+@pytest.mark.parametrize("manifold", [Sphere(2), Rotations(3), Euclidean(3)])
+def test_coincident_points_give_finite_fits(manifold):
+    """Repeated data points (zero-length geodesics everywhere) never produce NaN."""
+    point = manifold.random_point(np.random.default_rng(0))
+    data = np.stack([point, point, point, manifold.random_point(np.random.default_rng(1))])
+    if isinstance(manifold, Sphere):  # keep the last point away from the antipode
+        data[3] = manifold.geodesic(point, data[3], 0.3)
+    for lam in (5.0, np.inf):
+        result = fit(manifold, data, lam=lam, samples=100)
+        assert np.isfinite(result.cost)
+        assert np.all(np.isfinite(result.x))
+        assert result.converged, result.reason
+    constant = fit(manifold, np.stack([point] * 4), lam=5.0, samples=100)
+    assert constant.cost < 1e-20 and constant.iterations == 0
