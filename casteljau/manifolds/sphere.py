@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import _sphere_kernels as _kernels
 from .base import Array, Manifold, beta_weight
 
 
@@ -74,9 +75,11 @@ class Sphere(Manifold):
     def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
         return self.geodesic_tape(x, y, t)[0]
 
-    def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, tuple]:
+    def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, object]:
         # g(t) = cos(td) x + sin(td) û; the tape spares the adjoint every trigonometric call
         x = np.asarray(x, dtype=float)
+        if _kernels.AVAILABLE and x.size >= _kernels.MIN_BATCH * self.point_shape[0]:
+            return _kernels.geodesic_tape(x, y, t)
         cos_d, sin_d, d, unit = self._frame(x, np.asarray(y, dtype=float))
         td = self.expand(t) * d
         cos_td, sin_td = np.cos(td), np.sin(td)
@@ -121,6 +124,8 @@ class Sphere(Manifold):
         w = np.asarray(w, dtype=float)
         if tape is None:
             _, tape = self.geodesic_tape(x, y, t)
+        if isinstance(tape, _kernels.KernelTape):
+            return _kernels.adjoint(tape, w)
         cos_d, sin_d, d, unit, cos_td, sin_td = tape
         t = self.expand(t)
         a = cos_td * _dot(w, unit)[..., None] - sin_td * _dot(w, x)[..., None]
