@@ -275,7 +275,12 @@ class C1Layout:
                 control[1:, 1] = manifold.geodesic(control[:-1, K - 1], control[1:, 0], tau)
             else:  # K = 2: b_i^- = b^{i-1}_1 was itself produced by the previous junction
                 for i in range(1, self.n_segments):
-                    control[i, 1] = manifold.geodesic(control[i - 1, 1], control[i, 0], tau[i - 1])
+                    # Extrapolating (τ > 1) along the chain amplifies any rounding off the
+                    # manifold geometrically; projecting each link keeps it at rounding
+                    # level (first order: the identity, so the adjoint is unchanged).
+                    control[i, 1] = manifold.project(
+                        manifold.geodesic(control[i - 1, 1], control[i, 0], tau[i - 1])
+                    )
         return control
 
     def adjoint(self, manifold: Manifold, control: Array, grad_control: Array) -> Array:

@@ -60,7 +60,7 @@ _CURVATURE_COSINE = 1e-10
 _APPROXIMATE_WOLFE = 1e-10
 # predicted relative decrease below which a failed line search counts as converged
 # (the cost is at its rounding floor; see ``minimize``)
-FLOOR_TOLERANCE = 1e-10
+FLOOR_TOLERANCE = 1e-9
 # line-search evaluations allowed when the predicted decrease is already at that floor
 _FLOOR_EVALUATIONS = 4
 
@@ -839,12 +839,18 @@ def minimize(
         predicted first-order decrease :math:`\alpha_0|\varphi'(0)|` of the first trial
         step (maximised over the directions tried; for L-BFGS this is the
         quasi-Newton decrement, about :math:`2(F - F_*)`) of at most
-        :math:`\max(\text{cost\_change\_tolerance}, 10^{-10})\,|F(x)|`
-        (``FLOOR_TOLERANCE``); the reason then says "the cost is at its rounding
-        floor".  Costs built from second differences of many samples (the paper's
-        N = 1601) carry rounding noise of order :math:`10^{-12}|F|`, far above
-        :math:`\varepsilon`: their fits typically end this way, with gradient norms of
-        1e-5 to 1e-7 and costs correct to about 1e-11 relative.
+        :math:`\max(\text{cost\_change\_tolerance}, 10^{-9})\,|F(x)|`
+        (``FLOOR_TOLERANCE``), or by a last accepted step that decreased the cost by
+        at most that much (superlinear convergence stalled at the floor, where the
+        quasi-Newton model no longer predicts the noise-dominated cost); the reason
+        then says "the cost is at its rounding floor".  Costs built from second
+        differences of many samples (the paper's N = 1601) carry rounding noise of
+        order :math:`10^{-12}|F|`, far above
+        :math:`\varepsilon`, and their gradients noise amplified by :math:`1/\Delta s^3`,
+        which near the floor can make the quasi-Newton model promise a decrease
+        hundreds of times the noise that no step delivers: such fits typically end
+        this way, with gradient norms of 1e-4 to 1e-7 and costs correct to about
+        1e-10 relative.
 
     Notes
     -----
@@ -948,12 +954,20 @@ def minimize(
     while not reason:
         step = solver.step(x, f, g, gnorm)
         if step is None:
-            predicted = solver.predicted_decrease / max(abs(f), _TINY)
+            scale = max(abs(f), _TINY)
+            predicted = solver.predicted_decrease / scale
+            costs = history["cost"]
+            last = (costs[-2] - costs[-1]) / scale if len(costs) > 1 else math.inf
             floor = max(cost_change_tolerance, FLOOR_TOLERANCE)
-            converged = gnorm <= gradient_tolerance or predicted <= floor
+            converged = gnorm <= gradient_tolerance or predicted <= floor or last <= floor
             detail = f"gradient norm {gnorm:.2g}, predicted relative decrease {predicted:.2g}"
-            if converged:
+            if predicted <= floor:
                 detail += f" ≤ {floor:.2g}: the cost is at its rounding floor"
+            elif last <= floor:
+                detail += (
+                    f", last step's relative decrease {last:.2g} ≤ {floor:.2g}: "
+                    "the cost is at its rounding floor"
+                )
             reason = f"line search failed: no decrease of the cost found ({detail})"
             if ev.last_error:
                 reason += f"; last error at a trial point: {ev.last_error}"

@@ -147,3 +147,16 @@ def test_default_knots_rule_and_interpolation_needs_knots():
         FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, knots=[0, 1], segments=3)
     with pytest.raises(ValueError, match="segments"):
         FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, segments=0)
+
+
+@pytest.mark.parametrize("degree", [2, 3, 5])
+def test_many_short_segments_stay_on_the_manifold_and_converge(degree):
+    """29 segments on [0, 1]: the quadratic C¹ chain extrapolates 28 times in a row."""
+    S2 = Sphere(2)
+    t = np.linspace(0, 1, 30)
+    pole = np.tile([0.0, 0.0, 1.0], (30, 1))
+    path = S2.exp(pole, 2 * t[:, None] * np.stack([np.cos(3 * t), np.sin(3 * t), 0 * t], -1))
+    result = fit(S2, path, t, lam=10.0, degree=degree, samples=300 * degree + 1)
+    assert result.converged, result.reason
+    norms = np.linalg.norm(result.curve.control_points, axis=-1)
+    assert np.max(np.abs(norms - 1)) < 1e-12
