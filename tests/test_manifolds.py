@@ -3,6 +3,13 @@
 Adding a manifold to the battery is adding one line to ``MANIFOLDS``.  Points are
 compared through ``dist`` (not entrywise), so manifolds whose points have several
 representatives (the Grassmannian's orthonormal bases) take part unchanged.
+
+Besides the geometry itself the battery checks, on every manifold, the fitting
+objective's gradient against finite differences (degrees 2-5, fitting and
+interpolation, data on and between the knots) and that interpolating points of one
+geodesic returns that geodesic; and, for the manifolds with closed-form geodesics
+and adjoints, that these (with and without the forward pass's tape) equal the
+generic formulas of the base class.
 """
 
 from __future__ import annotations
@@ -553,3 +560,62 @@ def test_interpolating_a_geodesic_gives_the_geodesic(m, times, perturbed):
     assert result.acceleration <= 1e-10, result.reason
     s = np.linspace(t[0], t[-1], 201)
     assert np.max(m.dist(result.curve(s), _along(m, x, y, s))) <= 1e-6
+
+
+# -- closed forms and tapes against the generic formulas -----------------------------
+
+CLOSED_FORMS = [
+    _param(Sphere(2)),
+    _param(Rotations(2)),
+    _param(Rotations(3)),
+    _param(Rotations(4)),
+    _param(Rotations(5)),
+    _param(Hyperbolic(2)),
+    _param(Hyperbolic(4)),
+    _param(SPD(2)),
+    _param(SPD(3)),
+    _param(SPD(5)),
+    _param(Grassmann(4, 2)),
+    _param(Grassmann(6, 3)),
+    _param(Grassmann(5, 1)),
+]
+
+
+def _generic_adjoint(m: Manifold, x, y, t, w):
+    """The base class's adjoint, written once from exp, log, transport and jacobi_scale."""
+    w_x, w_y = Manifold.adjoint_geodesic(m, x, y, t, w)
+    if isinstance(m, Grassmann):  # the generic y-part is a lift at exp_x(log_x y) = y Q
+        end = m.exp(x, m.log(x, y))
+        w_y = m.to_tangent(y, w_y @ (np.swapaxes(end, -1, -2) @ y))
+    return w_x, w_y
+
+
+@pytest.mark.parametrize("length", [2.9, 1.2, 1e-3, 1e-7, 0.0])
+@pytest.mark.parametrize("m", CLOSED_FORMS)
+def test_closed_forms_match_the_generic_formulas(m, length):
+    """Each manifold's geodesic and (taped) adjoint equal the generic ones, for any t."""
+    if isinstance(m, Grassmann) and length > 1.5:
+        pytest.skip("beyond the injectivity radius π/2 of the Grassmannian")
+    rng = _rng(m, 40)
+    x = m.random_point(rng, 6)
+    v = m.random_tangent(x, rng)
+    y = m.exp(x, _scaled(m, x, v, np.full(6, length))) if length > 0 else x
+    if isinstance(m, Grassmann):  # another representative of the same subspace
+        y = y @ Rotations(m.k).random_point(rng, 6) if m.k > 1 else -y
+    t = np.array([0.0, 1.0, 0.5, 0.3, 2.0, -0.4])  # per point, extrapolation included
+    p, tape = m.geodesic_tape(x, y, t)
+    np.testing.assert_allclose(p, Manifold.geodesic(m, x, y, t), atol=1e-12)
+    np.testing.assert_allclose(m.geodesic(x, y, t), p, atol=1e-12)
+    w = m.random_tangent(p, rng)
+    generic = _generic_adjoint(m, x, y, t, w)
+    scale = np.max(np.abs(w))
+    for fast in (m.adjoint_geodesic(x, y, t, w), m.adjoint_geodesic(x, y, t, w, tape)):
+        for a, b in zip(fast, generic, strict=True):
+            np.testing.assert_allclose(a, b, atol=1e-11 * scale)
+    # one scalar t for the whole batch
+    p, tape = m.geodesic_tape(x, y, 0.7)
+    w = m.random_tangent(p, rng)
+    for a, b in zip(
+        m.adjoint_geodesic(x, y, 0.7, w, tape), _generic_adjoint(m, x, y, 0.7, w), strict=True
+    ):
+        np.testing.assert_allclose(a, b, atol=1e-11 * np.max(np.abs(w)))

@@ -89,6 +89,10 @@ class Grassmann(Manifold):
     horizontal; the ``i > k`` block is handled without forming it, as
     :math:`(I - U_kU_k^\top)\,w\,W\operatorname{diag}(\beta(\sigma_j^2, s))W^\top`.
     The eigenvalues lie in :math:`[0, 2\|v\|^2]` (sectional curvatures in [0, 2]).
+
+    **Tapes.**  :meth:`geodesic_tape` keeps the thin SVD of :math:`\log_X Y`; the
+    geodesic reuses it for every ``t`` and :meth:`adjoint_geodesic` is the generic
+    adjoint in closed form on it (no further SVD, see there).
     """
 
     def __init__(self, n: int, k: int):
@@ -103,24 +107,36 @@ class Grassmann(Manifold):
     def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
         u, sigma, wt = _svd(v)
-        y = (x @ _t(wt)) * np.cos(sigma)[..., None, :] @ wt + (u * np.sin(sigma)[..., None, :]) @ wt
-        # one Newton step towards the polar factor keeps the columns orthonormal
-        return y @ (1.5 * np.eye(self.k) - 0.5 * (_t(y) @ y))
+        y = ((x @ _t(wt)) * np.cos(sigma)[..., None, :] + u * np.sin(sigma)[..., None, :]) @ wt
+        return self._polar_step(y)
 
-    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
+    @staticmethod
+    def _log_factors(x: Array, y: Array) -> tuple[Array, Array, Array]:
+        r"""Thin SVD factors ``(U, Θ, Wᵀ)`` of :math:`\log_X Y = U\Theta W^\top`.
+
+        Raises ``ValueError`` at the cut locus: where :math:`X^\top Y` is singular or
+        a principal angle is within about 1e-12 of π/2 (:math:`\tan\theta > 10^{12}`).
+        """
         m = _t(x) @ y
-        cosines = np.linalg.svd(m, compute_uv=False)
-        if np.any(cosines[..., -1] < 1e-12):
+        b = y - x @ m  # (I - X X^T) Y
+        try:
+            tangent = _t(np.linalg.solve(_t(m), _t(b)))  # B M^{-1} = U tan(Θ) W^T
+            with np.errstate(invalid="ignore"):
+                u, tan, wt = _svd(tangent)
+            singular = not np.all(tan[..., 0] < 1e12)  # also catches NaN
+        except np.linalg.LinAlgError:
+            singular = True
+        if singular:
             raise ValueError(
                 "Grassmann.log: the subspaces have a principal angle π/2, "
                 "the logarithm is not unique"
             )
-        b = y - x @ m  # (I - X X^T) Y
-        tangent = _t(np.linalg.solve(_t(m), _t(b)))  # B M^{-1} = U tan(Θ) W^T
-        u, tan, wt = _svd(tangent)
-        return self.to_tangent(x, (u * np.arctan(tan)[..., None, :]) @ wt)
+        return u, np.arctan(tan), wt
+
+    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
+        x = np.asarray(x, dtype=float)
+        u, theta, wt = self._log_factors(x, np.asarray(y, dtype=float))
+        return self.to_tangent(x, (u * theta[..., None, :]) @ wt)
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
@@ -151,33 +167,98 @@ class Grassmann(Manifold):
         v = self.log(x, y)
         return self._align(self.exp(x, v), y, self.transport_direction(x, v, w))
 
+    # -- geodesics and their adjoints, reusing the forward pass ------------------
+
+    def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        return self.geodesic_tape(x, y, t)[0]
+
+    def _tape(self, x: Array, y: Array, t: ArrayLike) -> tuple[Array, ...]:
+        """``U``, ``Θ``, ``Wᵀ`` of the logarithm, ``XW`` and ``cos tΘ``, ``sin tΘ``."""
+        u, theta, wt = self._log_factors(x, y)
+        angle = np.asarray(t, dtype=float)[..., None] * theta
+        return u, theta, wt, x @ _t(wt), np.cos(angle), np.sin(angle)
+
+    def _polar_step(self, y: Array) -> Array:
+        """One Newton step towards the polar factor: keeps the columns orthonormal."""
+        return y @ (1.5 * np.eye(self.k) - 0.5 * (_t(y) @ y))
+
+    def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, tuple]:
+        r"""The horizontal geodesic :math:`XW\cos(t\Theta)W^\top + U\sin(t\Theta)W^\top`.
+
+        ``exp(x, t log(x, y))`` without a second SVD (the one of the logarithm is
+        reused, for every real ``t``); the tape keeps it for the adjoint.
+        """
+        x = np.asarray(x, dtype=float)
+        tape = self._tape(x, np.asarray(y, dtype=float), t)
+        u, _, wt, xw, cos_t, sin_t = tape
+        point = (xw * cos_t[..., None, :] + u * sin_t[..., None, :]) @ wt
+        return self._polar_step(point), tape
+
+    @staticmethod
+    def _rotate(u: Array, xw: Array, cos: Array, sin: Array, z: Array, vertical: bool) -> Array:
+        r""":math:`e^{s\hat V}Z` for :math:`\hat V = VX^\top - XV^\top`, from the SVD of ``V``.
+
+        :math:`e^{s\hat V}` rotates each plane :math:`(XW_i, U_i)` by :math:`s\theta_i`
+        (``cos``, ``sin`` of those angles) and fixes their orthogonal complement; it
+        maps ``X`` onto the horizontal geodesic and is the parallel transport along
+        it.  ``vertical=False`` skips the part of ``Z`` in the span of ``X`` (zero for
+        vectors horizontal at ``X``).
+        """
+        c, s = (cos - 1.0)[..., None, :], sin[..., None, :]
+        out = z + (u * c - xw * s) @ (_t(u) @ z)
+        if vertical:
+            out = out + (xw * c + u * s) @ (_t(xw) @ z)
+        return out
+
     def adjoint_geodesic(
         self, x: ArrayLike, y: ArrayLike, t: ArrayLike, w: ArrayLike, tape: object = None
     ) -> tuple[Array, Array]:
-        """The generic adjoint differentials, with the ``y``-part lifted at ``y`` itself.
+        r"""Closed form of the generic adjoint, with the ``y``-part lifted at ``y`` itself.
 
-        ``w`` is a lift at the representative :meth:`geodesic` returns.  The generic
-        formula gives the ``y``-part at the horizontal endpoint
-        :math:`\\exp_x(\\log_x y) = yQ`; it is moved to the representative ``y``.
-        The tape (``None``: the default :meth:`geodesic_tape` is kept) is not used.
+        ``w`` is a lift at the representative :meth:`geodesic` returns.  With
+        :math:`Q(s) = e^{s\hat V}` (see :meth:`_rotate`) the horizontal geodesic is
+        :math:`Q(s)X`, parallel transport along it is :math:`Q(s)`, and the curvature
+        operator is equivariant, :math:`\mathcal J_{Qv}(Qz) = Q\mathcal J_v(z)`.  So the
+        generic adjoint becomes, with :math:`z = Q(t)^\top w` (``w`` carried back to
+        ``x``) and :math:`\beta_s` the Jacobi weights of ``V`` (:meth:`jacobi_scale`):
+        :math:`w_x = \beta_{1-t}(z)`, and the ``y``-part :math:`Q(1)\beta_t(z)`, a lift at
+        the horizontal endpoint :math:`Q(1)X = YR`, re-expressed at ``Y`` by
+        :math:`\,\cdot\,(Q(1)X)^\top Y`.  All from the SVD of the forward pass.
         """
-        w_x, w_y = super().adjoint_geodesic(x, y, t, w)
-        end = self.exp(x, self.log(x, y))
-        return w_x, self._align(end, y, w_y)
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        w = np.asarray(w, dtype=float)
+        if tape is None:
+            tape = self._tape(x, y, t)
+        u, theta, wt, xw, cos_t, sin_t = tape
+        t = self.expand(t)
+        z = self._rotate(u, xw, cos_t, -sin_t, w, vertical=True)
+        w_x, scaled = self._jacobi(u, theta, wt, z, 1.0 - t, t)
+        cos_1, sin_1 = np.cos(theta), np.sin(theta)
+        w_end = self._rotate(u, xw, cos_1, sin_1, scaled, vertical=False)
+        end = self._polar_step((xw * cos_1[..., None, :] + u * sin_1[..., None, :]) @ wt)
+        return w_x, self.to_tangent(y, w_end @ (_t(end) @ y))
 
     def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
-        w = np.asarray(w, dtype=float)
-        s = self.expand(s)
         u, sigma, wt = _svd(v)
+        return self._jacobi(u, sigma, wt, np.asarray(w, dtype=float), self.expand(s))[0]
+
+    @staticmethod
+    def _jacobi(u: Array, sigma: Array, wt: Array, w: Array, *weights: Array) -> list[Array]:
+        """:meth:`jacobi_scale` from the thin SVD of ``v``, for each ``s`` of shape (..., 1, 1)."""
         wm = _t(wt)
         c = _t(u) @ w @ wm  # coordinates in the span of v, (k, k)
-        rest = w - u @ (_t(u) @ w)  # the part leaving the span of v
-        minus = beta_weight((sigma[..., :, None] - sigma[..., None, :]) ** 2, s)
-        plus = beta_weight((sigma[..., :, None] + sigma[..., None, :]) ** 2, s)
+        rest = (w - u @ (_t(u) @ w)) @ wm  # the part leaving the span of v
         sym = 0.5 * (c + _t(c))
-        scaled = minus * sym + plus * (c - sym)
-        across = beta_weight(sigma**2, s[..., 0])  # s has shape (..., 1, 1)
-        return u @ scaled @ wt + (rest @ wm) * across[..., None, :] @ wt
+        skew = c - sym
+        minus = (sigma[..., :, None] - sigma[..., None, :]) ** 2
+        plus = (sigma[..., :, None] + sigma[..., None, :]) ** 2
+        out = []
+        for s in weights:
+            scaled = beta_weight(minus, s) * sym + beta_weight(plus, s) * skew
+            across = beta_weight(sigma**2, s[..., 0])  # s has shape (..., 1, 1)
+            out.append((u @ scaled + rest * across[..., None, :]) @ wt)
+        return out
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         x = self._as_points(x)

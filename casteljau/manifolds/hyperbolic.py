@@ -15,6 +15,14 @@ def _minkowski(a: ArrayLike, b: ArrayLike) -> Array:
     return np.sum(a[..., 1:] * b[..., 1:], axis=-1) - a[..., 0] * b[..., 0]
 
 
+def _sinh_ratio(sinh_ds: Array, d: Array, sinh_d: Array, s: Array) -> Array:
+    """``sinh(d s)/sinh(d)`` from its parts, the series ``s (1 + d² (s² - 1)/6)`` at small d."""
+    small = d < 1e-6
+    return np.where(
+        small, s * (1.0 + d * d * (s * s - 1.0) / 6.0), sinh_ds / np.where(small, 1.0, sinh_d)
+    )
+
+
 class Hyperbolic(Manifold):
     r"""Hyperbolic space :math:`\mathbb H^n`, the upper sheet of the hyperboloid.
 
@@ -62,14 +70,56 @@ class Hyperbolic(Manifold):
         # hyperboloid (rescaling by sqrt(-<y, y>) would cancel catastrophically far out)
         return self._lift(y[..., 1:])
 
-    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
-        x = np.asarray(x, dtype=float)
-        y = np.asarray(y, dtype=float)
+    def _frame(self, x: Array, y: Array) -> tuple[Array, Array, Array, Array]:
+        """``cosh d``, ``sinh d``, ``d = d(x, y)`` (each ``(..., 1)``), unit ``log_x y / d``."""
         u = self.to_tangent(x, y - x)  # = y - cosh(d) x, Minkowski norm sinh(d)
-        nu = np.sqrt(np.maximum(_minkowski(u, u), 0.0))
-        d = self.dist(x, y)
-        scale = np.where(nu > 1e-300, d / np.where(nu > 1e-300, nu, 1.0), 1.0)
-        return scale[..., None] * u
+        nu = np.sqrt(np.maximum(_minkowski(u, u), 0.0))[..., None]
+        d = self.dist(x, y)[..., None]
+        unit = u / np.where(nu > 1e-300, nu, 1.0)
+        return np.cosh(d), np.sinh(d), d, unit
+
+    def log(self, x: ArrayLike, y: ArrayLike) -> Array:
+        _, _, d, unit = self._frame(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        return d * unit
+
+    def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        return self.geodesic_tape(x, y, t)[0]
+
+    def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, tuple]:
+        r""":math:`\cosh(td)\,x + \sinh(td)\,u` (time coordinate re-lifted, as in ``exp``)."""
+        x = np.asarray(x, dtype=float)
+        cosh_d, sinh_d, d, unit = self._frame(x, np.asarray(y, dtype=float))
+        td = self.expand(t) * d
+        cosh_td, sinh_td = np.cosh(td), np.sinh(td)
+        point = self._lift((cosh_td * x + sinh_td * unit)[..., 1:])
+        return point, (cosh_d, sinh_d, d, unit, cosh_td, sinh_td)
+
+    def adjoint_geodesic(self, x, y, t, w, tape=None):
+        r"""Closed form of the generic adjoint (the sphere's, with cosh and sinh).
+
+        The geodesic runs in the plane of ``x`` and the unit :math:`u = \log_x y/d`.
+        The component :math:`a = \langle w, \dot g\rangle` along the unit velocity
+        :math:`\dot g = \sinh(td)\,x + \cosh(td)\,u` gets the linear weights and is
+        carried to ``x`` (as ``u``) and to ``y`` (as :math:`\sinh d\,x + \cosh d\,u`);
+        the normal part :math:`w - a\dot g` is unchanged by transport and gets
+        :math:`\sinh(ds)/\sinh d`, ``s = 1 - t``, resp. ``t``.
+        """
+        x = np.asarray(x, dtype=float)
+        w = np.asarray(w, dtype=float)
+        if tape is None:
+            _, tape = self.geodesic_tape(x, y, t)
+        cosh_d, sinh_d, d, unit, cosh_td, sinh_td = tape
+        t = self.expand(t)
+        a = sinh_td * _minkowski(w, x)[..., None] + cosh_td * _minkowski(w, unit)[..., None]
+        r_x = _sinh_ratio(sinh_d * cosh_td - cosh_d * sinh_td, d, sinh_d, 1.0 - t)
+        r_y = _sinh_ratio(sinh_td, d, sinh_d, t)
+        w_x = r_x * w + (a * (1.0 - t - r_x * cosh_td)) * unit - (a * r_x * sinh_td) * x
+        w_y = (
+            r_y * w
+            + (a * (t * cosh_d - r_y * cosh_td)) * unit
+            + (a * (t * sinh_d - r_y * sinh_td)) * x
+        )
+        return w_x, w_y
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         return _minkowski(u, v)

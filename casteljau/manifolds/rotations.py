@@ -19,15 +19,28 @@ def _vee3(omega: Array) -> Array:
 
 def _hat3(w: Array) -> Array:
     """3×3 skew matrix of an axis vector."""
-    zero = np.zeros(w.shape[:-1])
-    return np.stack(
-        [
-            np.stack([zero, -w[..., 2], w[..., 1]], axis=-1),
-            np.stack([w[..., 2], zero, -w[..., 0]], axis=-1),
-            np.stack([-w[..., 1], w[..., 0], zero], axis=-1),
-        ],
-        axis=-2,
+    out = np.zeros((*w.shape[:-1], 3, 3))
+    out[..., 2, 1], out[..., 0, 2], out[..., 1, 0] = w[..., 0], w[..., 1], w[..., 2]
+    out[..., 1, 2], out[..., 2, 0], out[..., 0, 1] = -w[..., 0], -w[..., 1], -w[..., 2]
+    return out
+
+
+def _skew_vee3(a: Array) -> Array:
+    """Axis vector of the skew part of 3×3 matrices."""
+    return 0.5 * np.stack(
+        [a[..., 2, 1] - a[..., 1, 2], a[..., 0, 2] - a[..., 2, 0], a[..., 1, 0] - a[..., 0, 1]],
+        axis=-1,
     )
+
+
+def _dot3(a: Array, b: Array) -> Array:
+    return np.einsum("...i,...i->...", a, b)[..., None]
+
+
+def _cross3(a: Array, b: Array) -> Array:
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def _expm_skew3(omega: Array) -> Array:
@@ -41,10 +54,12 @@ def _expm_skew3(omega: Array) -> Array:
     return np.eye(3) + a * omega + b * (omega @ omega)
 
 
-def _logm_rotation3(q: Array) -> Array:
-    """Principal logarithm of 3×3 rotations; raises at angle π, where it is not unique."""
-    a = _skew(q)
-    w = _vee3(a)  # sin(θ) · axis
+def _log_vector3(q: Array) -> Array:
+    """Axis vector (angle times unit axis) of the principal logarithm of 3×3 rotations.
+
+    Raises at angle π, where it is not unique.
+    """
+    w = _skew_vee3(q)  # sin(θ) · axis
     s = np.sqrt(np.sum(w * w, axis=-1))
     c = 0.5 * (np.trace(q, axis1=-2, axis2=-1) - 1.0)
     theta = np.arctan2(s, c)
@@ -70,7 +85,28 @@ def _logm_rotation3(q: Array) -> Array:
         axis_times_theta[near_pi] = (
             np.where(sign == 0, 1.0, sign) * axis * theta[near_pi][..., None]
         )
-    return _hat3(axis_times_theta)
+    return axis_times_theta
+
+
+def _logm_rotation3(q: Array) -> Array:
+    """Principal logarithm of 3×3 rotations; raises at angle π, where it is not unique."""
+    return _hat3(_log_vector3(q))
+
+
+def _half_sin_ratio(s: Array, theta: Array, sin_s: Array, sin_1: Array) -> Array:
+    """``sin(sθ/2)/sin(θ/2)`` from its parts, the series ``s (1 - θ²(s² - 1)/24)`` at small θ."""
+    small = theta < 1e-6
+    return np.where(
+        small, s * (1.0 - theta * theta * (s * s - 1.0) / 24.0), sin_s / np.where(small, 1.0, sin_1)
+    )
+
+
+def _half_sinc(s: Array, theta: Array, sin_s: Array) -> Array:
+    """``sin(sθ/2)/θ`` from ``sin_s = sin(sθ/2)``, the series ``s/2 (1 - s²θ²/24)`` at small θ."""
+    small = theta < 1e-6
+    return np.where(
+        small, 0.5 * s * (1.0 - s * s * theta * theta / 24.0), sin_s / np.where(small, 1.0, theta)
+    )
 
 
 def _sym(a: Array) -> Array:
@@ -150,6 +186,11 @@ class Rotations(Manifold):
     torus of ``V``, and between fixed axes).  For ``n = 3`` that is 0 along the
     axis of ``V`` and :math:`\|V\|^2/4` across it (closed forms, Rodrigues'
     formula); ``SO(2)`` is flat.  Other ``n`` use batched Hermitian eigensolvers.
+
+    :meth:`geodesic_tape` keeps the logarithm of the forward pass in decomposed form
+    (axis and half-angle sines and cosines for ``n = 3``, the eigendecomposition of
+    :math:`iV` otherwise), and :meth:`adjoint_geodesic` is the generic adjoint in
+    closed form on it: no logarithm, exponential or eigensolver in the backward pass.
     """
 
     def __init__(self, n: int = 3):
@@ -180,6 +221,103 @@ class Rotations(Manifold):
 
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
         return self.transport_direction(x, self.log(x, y), w)
+
+    # -- geodesics and their adjoints, reusing the forward pass ------------------
+
+    def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        return self.geodesic_tape(x, y, t)[0]
+
+    def _tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple:
+        r"""What the geodesic and its adjoint share: the logarithm, decomposed.
+
+        ``n = 3``: the axis vector ``v`` of :math:`V = \log(X^\top Y)`, its angle
+        :math:`\theta = \|v\|` and the half-angle sines and cosines
+        :math:`\cos\frac\theta2, \sin\frac\theta2, \cos\frac{t\theta}2, \sin\frac{t\theta}2`
+        (each ``(..., 1)``).  Other ``n``: :math:`iV = U\operatorname{diag}(\mu)U^H`.
+        """
+        x = np.asarray(x, dtype=float)
+        q = np.swapaxes(x, -1, -2) @ np.asarray(y, dtype=float)
+        if self.n != 3:
+            return _eigh_skew(_logm_rotation(q))
+        v = _log_vector3(q)
+        theta = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+        half = 0.5 * theta
+        t_half = np.asarray(t, dtype=float)[..., None] * half
+        return v, theta, np.cos(half), np.sin(half), np.cos(t_half), np.sin(t_half)
+
+    def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, tuple]:
+        r""":math:`X\exp(tV)` and the tape of :meth:`_tape`.
+
+        ``n = 3``: Rodrigues' formula in half angles,
+        :math:`\exp(tV) = \cos(t\theta) I + \frac{\sin t\theta}{\theta}V
+        + \frac{1 - \cos t\theta}{\theta^2}vv^\top`; other ``n``:
+        :math:`U\operatorname{diag}(e^{-it\mu})U^H`.
+        """
+        x = np.asarray(x, dtype=float)
+        tape = self._tape(x, y, t)
+        if self.n != 3:
+            mu, u = tape
+            phase = np.exp(-1j * np.asarray(t, dtype=float)[..., None] * mu)
+            step = np.real((u * phase[..., None, :]) @ np.conj(np.swapaxes(u, -1, -2)))
+            return x @ step, tape
+        v, theta, _, _, cos_th, sin_th = tape
+        t = np.asarray(t, dtype=float)[..., None]
+        sinc = _half_sinc(t, theta, sin_th)  # sin(tθ/2)/θ
+        a = (2.0 * cos_th * sinc)[..., None]  # sin(tθ)/θ
+        b = (2.0 * sinc * sinc)[..., None]  # (1 - cos tθ)/θ²
+        c = (1.0 - 2.0 * sin_th * sin_th)[..., None]  # cos(tθ)
+        step = c * np.eye(3) + a * _hat3(v) + b * (v[..., :, None] * v[..., None, :])
+        return x @ step, tape
+
+    def adjoint_geodesic(
+        self, x: ArrayLike, y: ArrayLike, t: ArrayLike, w: ArrayLike, tape: object = None
+    ) -> tuple[Array, Array]:
+        r"""Closed form of the generic adjoint (:meth:`Manifold.adjoint_geodesic`).
+
+        Along :math:`X\exp(sV)` the left-trivialised velocity is ``V`` itself and
+        transport by ``s`` is :math:`\Omega \mapsto e^{-sV/2}\Omega e^{sV/2}`, so all
+        of it is diagonal where ``V`` is.  ``n = 3``, in axis vectors: split
+        :math:`\omega` (of ``w``) into its part along ``v`` and the rest; the part
+        along gets the linear weights ``1 - t`` and ``t``, the rest is rotated about
+        ``v`` by :math:`t\theta/2` (to ``x``), resp. :math:`-(1-t)\theta/2` (to ``y``), and
+        scaled by :math:`\sin(s\theta/2)/\sin(\theta/2)`, ``s = 1 - t``, resp. ``t``.
+        Other ``n``: with :math:`\tilde W = U^H w U` and
+        :math:`\Delta_{ab} = \mu_a - \mu_b`, multiply :math:`\tilde W_{ab}` by
+        :math:`e^{-it\Delta_{ab}/2}\beta(\Delta_{ab}^2/4, 1 - t)` (to ``x``), resp.
+        :math:`e^{i(1-t)\Delta_{ab}/2}\beta(\Delta_{ab}^2/4, t)` (to ``y``), and
+        transform back.  No logarithm, exponential or eigensolver given the tape.
+        """
+        w = np.asarray(w, dtype=float)
+        if tape is None:
+            tape = self._tape(x, y, t)
+        if self.n != 3:
+            mu, u = tape
+            uh = np.conj(np.swapaxes(u, -1, -2))
+            coords = uh @ w @ u
+            t = self.expand(t)
+            delta = mu[..., :, None] - mu[..., None, :]
+            kappa = 0.25 * delta * delta
+            to_x = beta_weight(kappa, 1.0 - t) * np.exp(-0.5j * t * delta)
+            to_y = beta_weight(kappa, t) * np.exp(0.5j * (1.0 - t) * delta)
+            return (
+                _skew(np.real(u @ (to_x * coords) @ uh)),
+                _skew(np.real(u @ (to_y * coords) @ uh)),
+            )
+        v, theta, cos_h, sin_h, cos_th, sin_th = tape
+        t = np.asarray(t, dtype=float)[..., None]
+        s = 1.0 - t
+        sin_sh = sin_h * cos_th - cos_h * sin_th  # sin((1 - t)θ/2)
+        cos_sh = cos_h * cos_th + sin_h * sin_th  # cos((1 - t)θ/2)
+        omega = _skew_vee3(w)
+        d2 = theta * theta
+        along = (_dot3(v, omega) / np.where(d2 > 0, d2, 1.0)) * v
+        rest = omega - along
+        cross = _cross3(v, omega)  # θ · (axis × rest)
+        r_x = _half_sin_ratio(s, theta, sin_sh, sin_h)
+        r_y = _half_sin_ratio(t, theta, sin_th, sin_h)
+        w_x = s * along + (r_x * cos_th) * rest + (r_x * _half_sinc(t, theta, sin_th)) * cross
+        w_y = t * along + (r_y * cos_sh) * rest - (r_y * _half_sinc(s, theta, sin_sh)) * cross
+        return _hat3(w_x), _hat3(w_y)
 
     def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
         v = np.asarray(v, dtype=float)

@@ -17,11 +17,43 @@ def _apply(q: Array, values: Array) -> Array:
     return (q * values[..., None, :]) @ np.swapaxes(q, -1, -2)
 
 
-def _roots(x: ArrayLike) -> tuple[Array, Array]:
-    """:math:`X^{1/2}` and :math:`X^{-1/2}` of SPD matrices."""
-    lam, q = np.linalg.eigh(np.asarray(x, dtype=float))
-    root = np.sqrt(lam)
-    return _apply(q, root), _apply(q, 1.0 / root)
+def _t(a: Array) -> Array:
+    return np.swapaxes(a, -1, -2)
+
+
+def _factor(x: ArrayLike) -> tuple[Array, Array]:
+    r"""Cholesky factor :math:`L` of :math:`X = LL^\top` and its inverse.
+
+    Any factor :math:`X = GG^\top` whitens: :math:`W \mapsto G^{-1}WG^{-\top}` is an
+    isometry of :math:`T_X` onto the symmetric matrices with the Frobenius product,
+    and every formula below is independent of the choice of ``G``.  Cholesky and a
+    triangular inverse (forward substitution, batched) are far cheaper than the
+    eigendecomposition a symmetric square root needs.
+    """
+    x = np.asarray(x, dtype=float)
+    try:
+        lower = np.linalg.cholesky(x)
+    except np.linalg.LinAlgError:
+        raise ValueError("SPD: a base point is not positive definite") from None
+    return lower, _lower_inverse(lower)
+
+
+def _lower_inverse(lower: Array) -> Array:
+    """Inverse of lower triangular matrices by forward substitution, row by row."""
+    n = lower.shape[-1]
+    inverse = np.zeros(lower.shape)
+    for i in range(n):
+        row = -lower[..., i : i + 1, :i] @ inverse[..., :i, :]
+        row[..., 0, i] += 1.0
+        inverse[..., i, :] = row[..., 0, :] / lower[..., i, i, None]
+    return inverse
+
+
+def _whitened_eigh(x: ArrayLike, a: ArrayLike) -> tuple[Array, Array, Array, Array]:
+    """``L``, ``L⁻¹`` of ``x`` and the eigendecomposition ``(σ, Q)`` of ``L⁻¹ a L⁻ᵀ``."""
+    lower, inverse = _factor(x)
+    sigma, q = np.linalg.eigh(_sym(inverse @ np.asarray(a, dtype=float) @ _t(inverse)))
+    return lower, inverse, sigma, q
 
 
 class SPD(Manifold):
@@ -39,7 +71,9 @@ class SPD(Manifold):
         \log_X Y = X^{1/2} \log(X^{-1/2} Y X^{-1/2}) X^{1/2}, \qquad
         d(X, Y) = \Bigl(\sum_i \log^2 \lambda_i\Bigr)^{1/2},
 
-    :math:`\lambda_i` the eigenvalues of :math:`X^{-1/2}YX^{-1/2}`.  A Hadamard
+    :math:`\lambda_i` the eigenvalues of :math:`X^{-1/2}YX^{-1/2}`.  (The code
+    whitens with the Cholesky factor, :math:`L^{-1}VL^{-\top}` for :math:`X = LL^\top`,
+    instead of :math:`X^{-1/2}`: the same isometry up to a rotation, and cheaper.)  A Hadamard
     manifold: ``log`` is defined everywhere.  Parallel transport along
     :math:`\exp_X(sV)` to its end is :math:`W \mapsto EWE^\top` with
     :math:`E = X^{1/2}\exp(V'/2)X^{-1/2}`.
@@ -67,45 +101,95 @@ class SPD(Manifold):
         self.dim = self.n * (self.n + 1) // 2
 
     def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
-        half, ihalf = _roots(x)
-        mu, q = np.linalg.eigh(_sym(ihalf @ np.asarray(v, dtype=float) @ ihalf))
-        return _sym(half @ _apply(q, np.exp(mu)) @ half)
+        lower, _, mu, q = _whitened_eigh(x, v)
+        return _apply(lower @ q, np.exp(mu))
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
-        half, ihalf = _roots(x)
-        mu, q = np.linalg.eigh(_sym(ihalf @ np.asarray(y, dtype=float) @ ihalf))
+        lower, _, mu, q = _whitened_eigh(x, y)
         if np.any(mu <= 0):
             raise ValueError("SPD.log: the second argument is not positive definite")
-        return _sym(half @ _apply(q, np.log(mu)) @ half)
+        return _apply(lower @ q, np.log(mu))
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
-        _, ihalf = _roots(x)
-        mu = np.linalg.eigvalsh(_sym(ihalf @ np.asarray(y, dtype=float) @ ihalf))
+        _, inverse = _factor(x)
+        mu = np.linalg.eigvalsh(_sym(inverse @ np.asarray(y, dtype=float) @ _t(inverse)))
         if np.any(mu <= 0):
             raise ValueError("SPD.dist: the second argument is not positive definite")
         return np.sqrt(np.sum(np.log(mu) ** 2, axis=-1))
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
-        x = np.asarray(x, dtype=float)
-        a = np.linalg.solve(x, np.asarray(u, dtype=float))
-        b = np.linalg.solve(x, np.asarray(v, dtype=float))
-        # tr(A B) = sum_ij A_ij B_ji
-        return np.sum(a * np.swapaxes(b, -1, -2), axis=(-2, -1))
+        _, inverse = _factor(x)
+        a = inverse @ np.asarray(u, dtype=float) @ _t(inverse)
+        b = inverse @ np.asarray(v, dtype=float) @ _t(inverse)
+        return np.sum(a * b, axis=(-2, -1))
 
     def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
-        half, ihalf = _roots(x)
-        mu, q = np.linalg.eigh(_sym(ihalf @ np.asarray(v, dtype=float) @ ihalf))
-        e = half @ _apply(q, np.exp(0.5 * mu)) @ ihalf
-        return _sym(e @ np.asarray(w, dtype=float) @ np.swapaxes(e, -1, -2))
+        lower, inverse, mu, q = _whitened_eigh(x, v)
+        e = ((lower @ q) * np.exp(0.5 * mu)[..., None, :]) @ (_t(q) @ inverse)
+        return _sym(e @ np.asarray(w, dtype=float) @ _t(e))
 
     def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
-        half, ihalf = _roots(x)
-        sigma, q = np.linalg.eigh(_sym(ihalf @ np.asarray(v, dtype=float) @ ihalf))
-        qt = np.swapaxes(q, -1, -2)
-        wt = qt @ ihalf @ np.asarray(w, dtype=float) @ ihalf @ q
+        lower, inverse, sigma, q = _whitened_eigh(x, v)
+        a, b = lower @ q, _t(inverse) @ q
         kappa = -0.25 * (sigma[..., :, None] - sigma[..., None, :]) ** 2
-        scaled = beta_weight(kappa, self.expand(s)) * wt
-        return _sym(half @ q @ scaled @ qt @ half)
+        scaled = beta_weight(kappa, self.expand(s)) * (_t(b) @ np.asarray(w, dtype=float) @ b)
+        return _sym(a @ scaled @ _t(a))
+
+    # -- geodesics and their adjoints, reusing the forward pass ------------------
+
+    def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
+        return self.geodesic_tape(x, y, t)[0]
+
+    def _tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, ...]:
+        r"""What the geodesic and its adjoint share.
+
+        :math:`A = LQ`, :math:`B = L^{-\top}Q`, :math:`\sigma` and :math:`e^{t\sigma}`, where
+        :math:`X = LL^\top` and :math:`L^{-1}YL^{-\top} = Q\operatorname{diag}(e^\sigma)Q^\top`.
+        """
+        lower, inverse, lam, q = _whitened_eigh(x, y)
+        if np.any(lam <= 0):
+            raise ValueError("SPD.log: the second argument is not positive definite")
+        sigma = np.log(lam)
+        grow = np.exp(np.asarray(t, dtype=float)[..., None] * sigma)
+        return lower @ q, _t(inverse) @ q, sigma, grow
+
+    def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, tuple]:
+        r""":math:`g(t; X, Y) = A\operatorname{diag}(e^{t\sigma})A^\top`; one Cholesky, one eigh."""
+        tape = self._tape(x, y, t)
+        return _apply(tape[0], tape[3]), tape
+
+    def adjoint_geodesic(
+        self, x: ArrayLike, y: ArrayLike, t: ArrayLike, w: ArrayLike, tape: object = None
+    ) -> tuple[Array, Array]:
+        r"""Closed form of the generic adjoint in the whitened eigenbasis of the forward pass.
+
+        In the frame :math:`X = I` (isometry :math:`Z \mapsto L^{-1}ZL^{-\top}`) the
+        geodesic is :math:`Q\operatorname{diag}(e^{s\sigma})Q^\top`, transport along it
+        is a congruence by :math:`Qe^{s\sigma/2}Q^\top`, and the curvature eigenbasis is
+        the entries in ``Q``-coordinates.  With :math:`\tilde W = B^\top wB` (``w`` in
+        ``Q``-coordinates at :math:`X = I`), :math:`\sigma^+_{ij} = \sigma_i + \sigma_j` and
+        :math:`K_{ij} = -\tfrac14(\sigma_i - \sigma_j)^2`, that gives
+
+        .. math::
+
+            w_x = A\bigl[\tilde W \circ e^{-t\sigma^+/2} \circ \beta(K, 1 - t)\bigr]A^\top,
+            \qquad
+            w_y = A\bigl[\tilde W \circ e^{(1-t)\sigma^+/2} \circ \beta(K, t)\bigr]A^\top
+
+        (at ``y`` whitened by :math:`G = LQe^{\sigma/2}Q^\top`, :math:`GG^\top = Y`, in
+        which the transported ``w`` has the same coordinates as at ``x``).  One
+        congruence in, two out; no factorisation given the tape.
+        """
+        if tape is None:
+            tape = self._tape(x, y, t)
+        a, b, sigma, _ = tape
+        t = self.expand(t)
+        coords = _t(b) @ np.asarray(w, dtype=float) @ b
+        plus = 0.5 * (sigma[..., :, None] + sigma[..., None, :])
+        kappa = -0.25 * (sigma[..., :, None] - sigma[..., None, :]) ** 2
+        to_x = np.exp(-t * plus) * beta_weight(kappa, 1.0 - t)
+        to_y = np.exp((1.0 - t) * plus) * beta_weight(kappa, t)
+        return _sym(a @ (to_x * coords) @ _t(a)), _sym(a @ (to_y * coords) @ _t(a))
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         x = self._as_points(x)
