@@ -30,7 +30,8 @@ def _demo(args: argparse.Namespace) -> int:
                 Sphere(2), DATA_TABLE1, lam=lam, samples=100, init=init, solver=args.solver
             )
         took = time.perf_counter() - start
-        info = f"{result.iterations} it., {took:.2f} s, {result.reason}"
+        status = "converged" if result.converged else f"NOT converged: {result.reason}"
+        info = f"{result.iterations} iterations, {took:.2f} s, {status}"
         rows.append((label, paper, result.acceleration, info))
         if not np.isinf(lam):
             rows.append(("λ=10 F", 2.6497, result.cost, ""))

@@ -831,9 +831,9 @@ def minimize(
     -------
     SolverResult
         ``converged`` is ``True`` when one of the three tolerances stopped the
-        solver.  A line search that finds no decrease at all stops the solver with
-        reason ``"line search failed ..."``: for a wrong gradient, or -- the usual
-        case -- at the rounding floor of the cost, where cost differences are
+        solver.  A line search that finds no decrease at all stops the solver: for a
+        wrong gradient (reason ``"line search failed ..."``), or -- the usual case --
+        at the rounding floor of the cost, where cost differences are
         rounding noise although the gradient is still above ``gradient_tolerance``.
         The failure counts as converged only in that second case, recognised by a
         predicted first-order decrease :math:`\alpha_0|\varphi'(0)|` of the first trial
@@ -843,7 +843,7 @@ def minimize(
         (``FLOOR_TOLERANCE``), or by a last accepted step that decreased the cost by
         at most that much (superlinear convergence stalled at the floor, where the
         quasi-Newton model no longer predicts the noise-dominated cost); the reason
-        then says "the cost is at its rounding floor".  Costs built from second
+        then reads ``"converged to the rounding floor of the cost ..."``.  Costs built from second
         differences of many samples (the paper's N = 1601) carry rounding noise of
         order :math:`10^{-12}|F|`, far above
         :math:`\varepsilon`, and their gradients noise amplified by :math:`1/\Delta s^3`,
@@ -961,14 +961,14 @@ def minimize(
             floor = max(cost_change_tolerance, FLOOR_TOLERANCE)
             converged = gnorm <= gradient_tolerance or predicted <= floor or last <= floor
             detail = f"gradient norm {gnorm:.2g}, predicted relative decrease {predicted:.2g}"
-            if predicted <= floor:
-                detail += f" ≤ {floor:.2g}: the cost is at its rounding floor"
-            elif last <= floor:
-                detail += (
-                    f", last step's relative decrease {last:.2g} ≤ {floor:.2g}: "
-                    "the cost is at its rounding floor"
+            if predicted <= floor or last <= floor:
+                which = "predicted" if predicted <= floor else f"last step's ({last:.2g})"
+                reason = (
+                    "converged to the rounding floor of the cost: no step decreases it "
+                    f"further ({detail}; {which} relative decrease ≤ {floor:.2g})"
                 )
-            reason = f"line search failed: no decrease of the cost found ({detail})"
+            else:
+                reason = f"line search failed: no decrease of the cost found ({detail})"
             if ev.last_error:
                 reason += f"; last error at a trial point: {ev.last_error}"
             break
