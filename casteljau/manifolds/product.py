@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import Array, Manifold
+from .base import Array, Manifold, adjoint_with_tape
 
 
 class Product(Manifold):
@@ -112,7 +112,7 @@ class Product(Manifold):
     ) -> tuple[Array, Array]:
         tapes = (None,) * len(self.factors) if tape is None else tape
         parts = zip(self.factors, self.split(x), self.split(y), self.split(w), tapes, strict=True)
-        pairs = [f.adjoint_geodesic(xi, yi, t, wi, ti) for f, xi, yi, wi, ti in parts]
+        pairs = [adjoint_with_tape(f, xi, yi, t, wi, ti) for f, xi, yi, wi, ti in parts]
         return self.join([p[0] for p in pairs]), self.join([p[1] for p in pairs])
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
