@@ -172,12 +172,18 @@ class Hyperbolic(Manifold):
         :math:`[0, |\bar x| + |x_0| + 1]` (``h`` is increasing, or convex with
         :math:`h(0) \le 0`), found by bisection.  If :math:`\bar x = 0` and
         :math:`x_0 > 2` the nearest points form a sphere; the one along the first
-        spatial axis is returned.
+        spatial axis is returned.  Points already on the sheet to rounding are just
+        re-lifted.
         """
         x = np.asarray(x, dtype=float)
         x0 = x[..., 0]
         bar = x[..., 1:]
-        r0 = np.sqrt(np.sum(bar * bar, axis=-1))
+        sq = np.sum(bar * bar, axis=-1)
+        if np.all((x0 > 0) & (np.abs(sq - x0 * x0 + 1.0) <= 1e-12 * (1.0 + x0 * x0))):
+            # on the sheet to rounding already (the usual case, e.g. the C¹ chain): the
+            # nearest point is the lift, to that same rounding -- no bisection needed
+            return self._lift(bar)
+        r0 = np.sqrt(sq)
         lo = np.zeros_like(r0)
         hi = r0 + np.abs(x0) + 1.0
         for _ in range(80):
