@@ -250,19 +250,26 @@ class FittingProblem:
     def preconditioner(self, x: ArrayLike, gradient: ArrayLike) -> Array:
         r"""The inverse flat Hessian applied to a gradient, across tangent spaces.
 
-        :math:`(Pg)_j = \sum_k (H^{-1})_{jk}\, \Pi_j g_k` with :math:`H` the
-        :attr:`flat_hessian` and :math:`\Pi_j` = ``to_tangent(x_j, ·)``, the vector
-        transport by projection onto :math:`T_{x_j}\mathcal M` (Absil, Mahony & Sepulchre
-        2008, §8.1.3): cheap, defined for any two points (parallel transport is not,
-        between far-apart control points), and exact on ℝⁿ, where
-        :math:`P = \operatorname{Hess}F^{-1}` and one preconditioned step solves the
-        problem.  Solvers use it as the initial inverse Hessian (L-BFGS) or as the
-        preconditioner of conjugate gradients.
+        :math:`(Pg)_j = \sum_k (H^{-1})_{jk}\, T_{k\to j}\, g_k` with :math:`H` the
+        :attr:`flat_hessian` and :math:`T_{k\to j}` the manifold's
+        :meth:`~casteljau.manifolds.Manifold.vector_transport` from the k-th to the j-th
+        free point (by default the projection onto :math:`T_{x_j}\mathcal M`): cheap,
+        defined for any two points (parallel transport is not, between far-apart control
+        points), and exact on ℝⁿ, where :math:`P = \operatorname{Hess}F^{-1}` and one
+        preconditioned step solves the problem.  Solvers use it as the initial inverse
+        Hessian (L-BFGS) or as the preconditioner of conjugate gradients.
         """
         x = np.asarray(x, dtype=float)
         g = np.asarray(gradient, dtype=float)
-        mixed = np.tensordot(self._flat_inverse, g, axes=1)  # Σ_k (H⁻¹)_jk g_k, ambient
-        return self.base.to_tangent(x, mixed)
+        k, nd = len(x), self.base.ndim
+        pairs = (k, k, *x.shape[1:])  # [j, k]: from free point k to free point j
+        moved = self.base.vector_transport(
+            np.broadcast_to(x[None, :], pairs),
+            np.broadcast_to(x[:, None], pairs),
+            np.broadcast_to(g[None, :], pairs),
+        )
+        weights = self._flat_inverse.reshape(k, k, *(1,) * nd)
+        return np.sum(weights * moved, axis=1)
 
     # -- the map between free points and curves ---------------------------------
 

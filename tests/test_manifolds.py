@@ -174,6 +174,25 @@ def test_transport(m):
 
 
 @pytest.mark.parametrize("m", MANIFOLDS)
+def test_vector_transport(m):
+    """The cheap transport lands in T_y, is linear, the identity at y = x, and close to
+    parallel transport for nearby points (first order in their distance)."""
+    rng = _rng(m, 7)
+    x = m.random_point(rng, 4)
+    a, b = m.random_tangent(x, rng), m.random_tangent(x, rng)
+    np.testing.assert_allclose(m.vector_transport(x, x, a), a, atol=1e-12)
+    for length in (0.3, 1e-3):
+        y = m.exp(x, _scaled(m, x, m.random_tangent(x, rng), np.full(4, length)))
+        moved = m.vector_transport(x, y, 2.0 * a - b)
+        _assert_tangent(m, y, moved)
+        np.testing.assert_allclose(
+            moved, 2.0 * m.vector_transport(x, y, a) - m.vector_transport(x, y, b), atol=1e-12
+        )
+        gap = m.norm(y, moved - m.transport(x, y, 2.0 * a - b)) / m.norm(x, 2.0 * a - b)
+        assert np.max(gap) < 3.0 * length
+
+
+@pytest.mark.parametrize("m", MANIFOLDS)
 def test_jacobi_scale_limits(m):
     rng = _rng(m)
     x, v, _ = _pair(m, rng)

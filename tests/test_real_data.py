@@ -160,3 +160,23 @@ def test_many_short_segments_stay_on_the_manifold_and_converge(degree):
     assert result.converged, result.reason
     norms = np.linalg.norm(result.curve.control_points, axis=-1)
     assert np.max(np.abs(norms - 1)) < 1e-12
+
+
+def test_uneven_knots_on_the_grassmannian_converge_fast():
+    """Data-time knots with gaps 0.03–0.27 and bases with arbitrary column signs: the
+    preconditioner must align representatives (vector transport), or L-BFGS needs
+    hundreds of iterations."""
+    from casteljau import Grassmann
+
+    rng = np.random.default_rng(4)
+    gr = Grassmann(12, 3)
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0.05, 0.95, 7)), [1.0]])
+    base = gr.random_point(rng)
+    v = gr.random_tangent(base, rng)
+    v *= 0.8 / gr.norm(base, v)
+    path = gr.exp(np.broadcast_to(base, (len(t), 12, 3)), t[:, None, None] * v)
+    signs = rng.choice([-1.0, 1.0], (len(t), 1, 3))  # the same subspaces, other bases
+    data = gr.exp(path, 0.05 * gr.random_tangent(path, rng)) * signs
+    result = fit(gr, data, t, lam=200.0, samples=201)
+    assert result.converged, result.reason
+    assert result.iterations < 40, result.iterations

@@ -165,6 +165,15 @@ class Manifold(ABC):
         """Parallel transport of ``w`` from :math:`T_x` to :math:`T_y` along the geodesic."""
         return self.transport_direction(x, self.log(x, y), w)
 
+    def vector_transport(self, x: ArrayLike, y: ArrayLike, v: ArrayLike) -> Array:
+        """A cheap vector transport from :math:`T_x` to :math:`T_y`, defined for any two points.
+
+        Default: projection, ``to_tangent(y, v)`` (Absil, Mahony & Sepulchre 2008, §8.1.3).
+        For approximations between possibly far-apart points (preconditioners), where
+        parallel transport along the shortest geodesic may be undefined.
+        """
+        return self.to_tangent(y, v)
+
     def zero_vector(self, x: ArrayLike) -> Array:
         """The zero tangent vector at ``x``."""
         return np.zeros(np.shape(x))

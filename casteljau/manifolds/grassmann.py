@@ -162,6 +162,16 @@ class Grassmann(Manifold):
         y_to = np.asarray(y_to, dtype=float)
         return self.to_tangent(y_to, w @ (_t(y_from) @ y_to))
 
+    def vector_transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        """Projection after aligning the representatives: ``to_tangent(y, w Q)``.
+
+        ``Q`` is the orthogonal polar factor of :math:`x^\top y`, the rotation of the
+        basis ``x`` that best matches ``y``; without it a lift at ``x`` would be read in
+        the wrong basis of its subspace.
+        """
+        u, _, vt = _svd(_t(np.asarray(x, dtype=float)) @ np.asarray(y, dtype=float))
+        return self.to_tangent(y, np.asarray(w, dtype=float) @ (u @ vt))
+
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
         """Parallel transport to the lift at the given representative ``y``."""
         v = self.log(x, y)

@@ -67,6 +67,9 @@ class Power(Manifold):
     def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
         return self.base.to_tangent(x, v)
 
+    def vector_transport(self, x: ArrayLike, y: ArrayLike, v: ArrayLike) -> Array:
+        return self.base.vector_transport(x, y, v)
+
     def random_point(self, rng: np.random.Generator, size=()) -> Array:
         size = (size,) if np.isscalar(size) else tuple(size)
         return self.base.random_point(rng, (*size, self.k))

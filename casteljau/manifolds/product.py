@@ -130,6 +130,9 @@ class Product(Manifold):
     def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
         return self._map("to_tangent", x, v)
 
+    def vector_transport(self, x: ArrayLike, y: ArrayLike, v: ArrayLike) -> Array:
+        return self._map("vector_transport", x, y, v)
+
     def random_point(self, rng: np.random.Generator, size=()) -> Array:
         return self.join([f.random_point(rng, size) for f in self.factors])
 
