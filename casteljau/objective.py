@@ -352,6 +352,12 @@ class FittingProblem:
     # -- objective ------------------------------------------------------------------
 
     def _forward(self, x: Array):
+        # Far out on a non-compact manifold (a line search's trial point) cosh/exp can
+        # overflow: silence the warnings here and turn any breakdown into one ValueError.
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._forward_unchecked(x)
+
+    def _forward_unchecked(self, x: Array):
         control = self.control_points(x)
         levels, tapes = de_casteljau(self.base, gather_control(control, self._segment), self._u)
         points = levels[-1][0]
@@ -364,6 +370,13 @@ class FittingProblem:
             data_log = self.base.log(at_data, self.data)
             sq = self.base.inner(at_data, data_log, data_log)
             data_term = 0.5 * self.lam * float(np.sum(self.weights * sq))
+        if not (np.isfinite(acc) and np.isfinite(data_term) and acc >= 0 and data_term >= 0):
+            # sums of squares: anything else is floating-point breakdown (overflow far out
+            # on a non-compact manifold), never a value to optimise
+            raise ValueError(
+                f"numerical breakdown evaluating the objective (A = {acc:.3g}, data term = "
+                f"{data_term:.3g}): control points too far apart for floating point"
+            )
         return control, (levels, tapes), points, mid, residual, data_log, acc, data_term
 
     def parts(self, x: ArrayLike) -> tuple[float, float]:
@@ -381,19 +394,23 @@ class FittingProblem:
         x = np.asarray(x, dtype=float)
         control, (levels, tapes), points, mid, residual, data_log, acc, data_term = self._forward(x)
         M = self.base
-        grad_points = np.zeros(points.shape)
-        grad_points[: self.samples] = _acceleration_gradient(
-            M, points[: self.samples], mid, residual, self.sample_step
-        )
-        if data_log is not None:
-            # ∇ ½λw d(B, d)² = -λ w log_B d
-            grad_points[self.samples :] = -M.expand(self.lam * self.weights) * data_log
-        grad_tree = de_casteljau_adjoint(M, levels, self._u, grad_points, tapes)
-        per_evaluation = np.moveaxis(grad_tree, 0, 1).reshape(len(self._u), -1)  # (S, ...)
-        grad_control = (self._segment_sum @ per_evaluation).reshape(
-            (self.layout.n_segments, *grad_tree.shape[0:1], *grad_tree.shape[2:])
-        )
-        return acc + data_term, self.layout.adjoint(M, control, grad_control)
+        with np.errstate(over="ignore", invalid="ignore"):  # checked below, as in _forward
+            grad_points = np.zeros(points.shape)
+            grad_points[: self.samples] = _acceleration_gradient(
+                M, points[: self.samples], mid, residual, self.sample_step
+            )
+            if data_log is not None:
+                # ∇ ½λw d(B, d)² = -λ w log_B d
+                grad_points[self.samples :] = -M.expand(self.lam * self.weights) * data_log
+            grad_tree = de_casteljau_adjoint(M, levels, self._u, grad_points, tapes)
+            per_evaluation = np.moveaxis(grad_tree, 0, 1).reshape(len(self._u), -1)  # (S, ...)
+            grad_control = (self._segment_sum @ per_evaluation).reshape(
+                (self.layout.n_segments, *grad_tree.shape[0:1], *grad_tree.shape[2:])
+            )
+            grad = self.layout.adjoint(M, control, grad_control)
+        if not np.all(np.isfinite(grad)):
+            raise ValueError("numerical breakdown evaluating the gradient (not finite)")
+        return acc + data_term, grad
 
     def gradient(self, x: ArrayLike) -> Array:
         """Riemannian gradient of :meth:`cost`, shaped like ``x``."""

@@ -190,8 +190,16 @@ class _Evaluator:
             f, g = self.problem.cost(x), self.problem.gradient(x)
         return float(f), np.asarray(g, dtype=float)
 
+    def trial_point(self, x: Array, v: Array) -> Array:
+        r""":math:`\exp_x v`, quietly: a step far out on a non-compact manifold may
+        overflow, and the non-finite point then counts as infinitely expensive."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self.manifold.exp(x, v)
+
     def trial_cost(self, x: Array) -> float:
         self.cost_evaluations += 1
+        if not np.all(np.isfinite(x)):
+            return math.inf
         try:
             f = float(self.problem.cost(x))
         except ValueError as err:
@@ -209,6 +217,9 @@ class _Evaluator:
         return g if np.all(np.isfinite(g)) else None
 
     def trial_cost_and_gradient(self, x: Array) -> tuple[float, Array | None]:
+        if not np.all(np.isfinite(x)):
+            self.cost_evaluations += 1
+            return math.inf, None
         try:
             f, g = self.cost_and_gradient(x)
         except ValueError as err:
@@ -248,11 +259,10 @@ def _armijo(
     max_backtracks: int,
 ) -> _Step | None:
     """Backtracking Armijo rule along :math:`-\\operatorname{grad}F` (paper, eq. (24))."""
-    M = ev.manifold
     eta = -g
     s = alpha
     for _ in range(max_backtracks + 1):
-        y = M.exp(x, s * eta)
+        y = ev.trial_point(x, s * eta)
         fy = ev.trial_cost(y)
         if fy <= f and f - fy >= sigma * s * gnorm**2:
             gy = ev.trial_gradient(y)
@@ -311,7 +321,7 @@ def _wolfe(
         nonlocal evaluations, best
         evaluations += 1
         v = alpha * eta
-        y = M.exp(x, v)
+        y = ev.trial_point(x, v)
         fy, gy = ev.trial_cost_and_gradient(y)
         dy = math.nan if gy is None else float(M.inner(y, gy, M.transport_direction(x, v, eta)))
         step = _Step(alpha, eta, y, fy, gy, dy)

@@ -180,3 +180,47 @@ def test_uneven_knots_on_the_grassmannian_converge_fast():
     result = fit(gr, data, t, lam=200.0, samples=201)
     assert result.converged, result.reason
     assert result.iterations < 40, result.iterations
+
+
+@pytest.mark.parametrize("name", ["SPD3", "H2", "SO4", "SE3"])
+def test_uneven_knots_converge_quietly_on_non_compact_and_matrix_manifolds(name):
+    """Preconditioned L-BFGS on uneven data-time knots: converged, few iterations, and no
+    overflow warning from trial points far out (they count as infinitely expensive)."""
+    import warnings
+
+    from casteljau import SPD, Hyperbolic, SpecialEuclidean
+
+    manifold = {
+        "SPD3": SPD(3),
+        "H2": Hyperbolic(2),
+        "SO4": Rotations(4),
+        "SE3": SpecialEuclidean(3),
+    }[name]
+    rng = np.random.default_rng(2)
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0.05, 0.95, 9)), [1.0]])
+    base = manifold.random_point(rng)
+    v = manifold.random_tangent(base, rng)
+    v *= 1.0 / manifold.norm(base, v)
+    path = manifold.exp(
+        np.broadcast_to(base, (len(t), *manifold.point_shape)), manifold.expand(t) * v
+    )
+    data = manifold.exp(path, 0.05 * manifold.random_tangent(path, rng))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        result = fit(manifold, data, t, lam=100.0, samples=401)
+    assert result.converged, result.reason
+    assert result.iterations < 60
+    assert np.isfinite(result.cost) and result.cost > 0
+
+
+def test_overflow_is_an_error_not_a_value():
+    """Far out on the hyperboloid the arithmetic breaks down: a clear ValueError."""
+    from casteljau import Hyperbolic
+
+    H2 = Hyperbolic(2)
+    data = H2._lift(np.array([[0.0, 0.0], [0.1, 0.0], [0.2, 0.1]]))
+    problem = FittingProblem(H2, data, lam=1.0, samples=40)
+    x = problem.initial_point()
+    x[1] = [1e155, 1e155, 0.0]  # ~357 from the origin: its squares overflow
+    with pytest.raises(ValueError, match="numerical breakdown"):
+        problem.cost(x)

@@ -133,6 +133,14 @@ class Hyperbolic(Manifold):
         far = np.arccosh(np.maximum(-_minkowski(x, y), 1.0))
         return np.where(near < 1.0, near, far)
 
+    def vector_transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        r"""Parallel transport: defined for any two points (no cut locus), and isometric.
+
+        The projection would not do: the Minkowski projection onto a far-away tangent
+        space stretches vectors by about :math:`\cosh d(x, y)`.
+        """
+        return self.transport(x, y, w)
+
     def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
         v = np.asarray(v, dtype=float)

@@ -123,6 +123,14 @@ class SPD(Manifold):
         b = inverse @ np.asarray(v, dtype=float) @ _t(inverse)
         return np.sum(a * b, axis=(-2, -1))
 
+    def vector_transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        """Parallel transport: defined for any two points (no cut locus), and isometric.
+
+        The projection (the identity on symmetric matrices) ignores that the metric
+        rescales with the base point.
+        """
+        return self.transport(x, y, w)
+
     def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
         lower, inverse, mu, q = _whitened_eigh(x, v)
         e = ((lower @ q) * np.exp(0.5 * mu)[..., None, :]) @ (_t(q) @ inverse)
