@@ -156,7 +156,9 @@ class BezierCurve:
         knots = np.arange(n + 1.0) if knots is None else validate_knots(knots)
         if knots.shape != (n + 1,):
             raise ValueError(f"knots must have length n_segments + 1 = {n + 1}, got {knots.size}")
-        gap = np.max(manifold.dist(control[:-1, -1], control[1:, 0]), initial=0.0)
+        ends, starts = control[:-1, -1], control[1:, 0]
+        differ = np.any(ends != starts, axis=tuple(range(1, ends.ndim)))  # shared: joined
+        gap = np.max(manifold.dist(ends[differ], starts[differ]), initial=0.0)
         if gap > 1e-8:
             raise ValueError(
                 f"segments do not join: last and first control points of consecutive "

@@ -24,6 +24,7 @@ De Casteljau tree of every sample, then the C¹ map (paper, sections 3–4).
 
 from __future__ import annotations
 
+import warnings
 from functools import cached_property
 
 import numpy as np
@@ -196,6 +197,17 @@ class FittingProblem:
         self.weights = weights
         self.interpolation = interpolation
         self.layout = C1Layout(knots, degree, interpolation)
+        steps = np.diff(knots)
+        ratio = float(np.max(np.maximum(steps[1:] / steps[:-1], steps[:-1] / steps[1:]), initial=1))
+        if ratio > MAX_STEP_RATIO:
+            warnings.warn(
+                f"adjacent segments differ in length by a factor {ratio:.0f}: the C¹ condition "
+                f"extrapolates by that factor, which makes the problem ill-conditioned and "
+                f"slow to solve; for irregular times consider segments=k (equally spaced "
+                f"knots, data between them)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
         self.manifold = Power(manifold, self.layout.n_free)
         self.sample_step = float((knots[-1] - knots[0]) / (self.samples - 1))
         # Where every evaluation sits is fixed by the times alone: locate once.
@@ -318,24 +330,25 @@ class FittingProblem:
         return x
 
     def initial_point(self) -> Array:
-        """A C¹ curve through (near) the data, as free points.
+        r"""A C¹ curve through (near) the data, as free points.
 
         Junctions :math:`p_i` are the piecewise-geodesic interpolant of the data at
-        the knots; velocities are central differences
-        :math:`v_i = \\tfrac12(\\log_{p_i}p_{i+1}/h_i - \\log_{p_i}p_{i-1}/h_{i-1})`
-        (one-sided at the ends); :math:`b^i_1 = \\exp_{p_i}(h_i v_i/K)`,
-        :math:`b^i_{K-1} = \\exp_{p_{i+1}}(-h_i v_{i+1}/K)`, inner points on the geodesic
-        between them -- a C¹ curve by construction.
+        the knots; velocities are central differences over both neighbouring segments,
+        :math:`v_i = (\log_{p_i}p_{i+1} - \log_{p_i}p_{i-1})/(h_{i-1} + h_i)` (one-sided
+        at the ends), which stay moderate next to a very short segment of noisy data;
+        :math:`b^i_1 = \exp_{p_i}(h_i v_i/K)`, :math:`b^i_{K-1} = \exp_{p_{i+1}}(-h_i v_{i+1}/K)`,
+        inner points on the geodesic between them -- a C¹ curve by construction.
         """
         M, K, knots = self.base, self.degree, self.knots
         p = _piecewise_geodesic(M, self.t, self.data, knots)
         h = np.diff(knots)
-        forward = M.log(p[:-1], p[1:]) / M.expand(h)  # at p_i, towards p_{i+1}
-        backward = M.log(p[1:], p[:-1]) / M.expand(h)  # at p_{i+1}, towards p_i
+        forward = M.log(p[:-1], p[1:])  # at p_i, towards p_{i+1}
+        backward = M.log(p[1:], p[:-1])  # at p_{i+1}, towards p_i
         velocity = np.zeros(p.shape)
         velocity[:-1] += forward
         velocity[1:] -= backward
-        velocity[1:-1] *= 0.5
+        span = np.concatenate([h[:1], h[:-1] + h[1:], h[-1:]])
+        velocity /= M.expand(span)
         n = len(h)
         control = np.zeros((n, K + 1, *M.point_shape))
         control[:, 0] = p[:-1]
@@ -422,6 +435,9 @@ class FittingProblem:
             f"segments={self.layout.n_segments}, samples={self.samples})"
         )
 
+
+#: Adjacent segments whose lengths differ by more than this factor trigger a warning.
+MAX_STEP_RATIO = 20.0
 
 #: Up to this many data points the default knots are the data times.
 MAX_KNOTS_AT_DATA = 50

@@ -224,3 +224,10 @@ def test_overflow_is_an_error_not_a_value():
     x[1] = [1e155, 1e155, 0.0]  # ~357 from the origin: its squares overflow
     with pytest.raises(ValueError, match="numerical breakdown"):
         problem.cost(x)
+
+
+def test_very_uneven_knots_warn():
+    data = Sphere(2).random_point(np.random.default_rng(0), 4)
+    with pytest.warns(RuntimeWarning, match="ill-conditioned"):
+        FittingProblem(Sphere(2), data, t=[0.0, 0.01, 1.0, 2.0], lam=1.0, samples=100)
+    FittingProblem(Sphere(2), data, t=[0.0, 0.1, 1.0, 2.0], lam=1.0, samples=100)  # 10: quiet
