@@ -638,3 +638,29 @@ def test_closed_forms_match_the_generic_formulas(m, length):
         m.adjoint_geodesic(x, y, 0.7, w, tape), _generic_adjoint(m, x, y, 0.7, w), strict=True
     ):
         np.testing.assert_allclose(a, b, atol=1e-11 * np.max(np.abs(w)))
+
+
+@pytest.mark.parametrize("m", MANIFOLDS)
+@pytest.mark.parametrize("mode", ["knots", "segments"])
+def test_fit_converges_quietly(m, mode):
+    """Irregular times (steps 0.5–1.5), noisy data near a geodesic, data on the knots or
+    between them: the default solver converges, without any floating-point warning."""
+    import warnings
+
+    import casteljau
+
+    rng = _rng(m, 11)
+    count = 8 if mode == "knots" else 30
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, count - 1))])
+    base = m.random_point(rng)
+    v = _scaled(m, base, m.random_tangent(base, rng), 0.8)
+    path = m.exp(np.broadcast_to(base, (count, *m.point_shape)), m.expand(t / t[-1]) * v)
+    data = m.exp(path, _scaled(m, path, m.random_tangent(path, rng), np.full(count, 0.1)))
+    options = {"segments": 4} if mode == "segments" else {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        result = casteljau.fit(m, data, t, lam=50.0, samples=201, **options)
+    assert result.converged, result.reason
+    assert result.iterations < 100
+    problem = casteljau.FittingProblem(m, data, t, lam=50.0, samples=201, **options)
+    assert 0 < result.cost < problem.cost(problem.initial_point())
