@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 from .curve import BezierCurve
 from .manifolds.base import Array, Manifold
 from .objective import FittingProblem
-from .solvers import minimize
+from .solvers import SolverResult, minimize
 
 
 @dataclass
@@ -38,8 +38,12 @@ class FitResult:
         Why the solver stopped.
     history : dict
         Per-iteration records of the solver (cost, gradient norm, step size, time).
+    gradient_norm : float
+        Norm of the Riemannian gradient at the optimum.
     problem : FittingProblem
         The problem that was solved (for ``cost``, ``gradient``, warm starts).
+    solver : SolverResult
+        The solver's own record (evaluation counts, time).
     """
 
     curve: BezierCurve
@@ -50,15 +54,10 @@ class FitResult:
     iterations: int
     converged: bool
     reason: str
+    gradient_norm: float
     history: dict[str, list[float]] = field(repr=False)
     problem: FittingProblem = field(repr=False)
-    solver: Any = field(default=None, repr=False)
-
-    @property
-    def gradient_norm(self) -> float:
-        """Norm of the Riemannian gradient at the optimum."""
-        g = self.problem.gradient(self.x)
-        return float(self.problem.manifold.norm(self.x, g))
+    solver: SolverResult = field(repr=False)
 
 
 def fit(
@@ -137,6 +136,7 @@ def fit(
         iterations=result.iterations,
         converged=result.converged,
         reason=result.reason,
+        gradient_norm=result.gradient_norm,
         history=result.history,
         problem=problem,
         solver=result,

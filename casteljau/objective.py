@@ -353,14 +353,14 @@ class FittingProblem:
         control = np.zeros((n, K + 1, *M.point_shape))
         control[:, 0] = p[:-1]
         control[:, K] = p[1:]
-        control[:, 1] = M.exp(p[:-1], M.expand(h / K) * velocity[:-1])
-        control[:, K - 1] = M.exp(p[1:], -M.expand(h / K) * velocity[1:])
-        for j in range(2, K - 1):
-            control[:, j] = M.geodesic(control[:, 1], control[:, K - 1], (j - 1) / (K - 2))
         if K == 2:  # one inner point: the first is free, the rest follow from C¹
             control[:, 1] = M.geodesic(p[:-1], p[1:], 0.5)
-        x = self.layout.free_points(control)
-        return x
+        else:
+            control[:, 1] = M.exp(p[:-1], M.expand(h / K) * velocity[:-1])
+            control[:, K - 1] = M.exp(p[1:], -M.expand(h / K) * velocity[1:])
+            for j in range(2, K - 1):
+                control[:, j] = M.geodesic(control[:, 1], control[:, K - 1], (j - 1) / (K - 2))
+        return self.layout.free_points(control)
 
     # -- objective ------------------------------------------------------------------
 
