@@ -15,6 +15,8 @@ EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("*.
 def test_example_runs_and_improves(path):
     namespace = runpy.run_path(str(path), run_name="example")  # not "__main__": no run yet
     out = namespace["main"](verbose=False)
+    if out is None:  # an example on a data file that is not shipped, and absent here
+        pytest.skip(f"{path.name}: its data file is absent")
     assert np.isfinite(out["final_cost"])
     assert out["final_cost"] < out["initial_cost"]
     assert out["iterations"] > 0
@@ -23,4 +25,13 @@ def test_example_runs_and_improves(path):
 
 
 def test_examples_exist():
-    assert len(EXAMPLES) >= 5
+    assert len(EXAMPLES) >= 9
+
+
+@pytest.mark.parametrize("name", ["sphere_typhoon_goni", "euclidean_smoothing"])
+def test_example_writes_its_picture(name, tmp_path):
+    pytest.importorskip("matplotlib")
+    path = next(p for p in EXAMPLES if p.stem == name)
+    out = tmp_path / "sub" / f"{name}.png"
+    runpy.run_path(str(path), run_name="example")["main"](verbose=False, out=str(out))
+    assert out.read_bytes()[:4] == b"\x89PNG" and out.stat().st_size > 10_000

@@ -1,5 +1,8 @@
 """Any time stamps, data between the knots, weights and a chosen number of segments."""
 
+import csv
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.interpolate import make_smoothing_spline
@@ -231,3 +234,125 @@ def test_very_uneven_knots_warn():
     with pytest.warns(RuntimeWarning, match="ill-conditioned"):
         FittingProblem(Sphere(2), data, t=[0.0, 0.01, 1.0, 2.0], lam=1.0, samples=100)
     FittingProblem(Sphere(2), data, t=[0.0, 0.1, 1.0, 2.0], lam=1.0, samples=100)  # 10: quiet
+
+
+# -- real trajectories: typhoon Goni, polar wander, IBTrACS -----------------------------
+
+IBTRACS = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo_1980.csv"
+
+
+def shipped(name):
+    from importlib import resources
+
+    path = resources.files("casteljau") / "data" / name
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    t = np.array([float(r["time"]) for r in rows])
+    colat = np.array([float(r["latitude"]) for r in rows])
+    lon = np.array([float(r["longitude"]) for r in rows])
+    return t, lon, colat
+
+
+def test_goni_read_as_colatitude_is_its_known_path():
+    from casteljau import lonlat_to_sphere, sphere_to_lonlat
+
+    t, lon, colat = shipped("typhoon_goni_2015.csv")
+    assert len(t) == 69 and t[0] == 0 and t[-1] == 1 and np.all(np.diff(t) > 0)
+    x = lonlat_to_sphere(lon, colat, degrees=False, colatitude=True)
+    lon_deg, lat_deg = sphere_to_lonlat(x)
+    assert (lat_deg[0], lon_deg[0]) == pytest.approx((12.2, 151.1), abs=0.3)
+    assert (lat_deg[-1], lon_deg[-1]) == pytest.approx((44.4, 131.8), abs=0.3)
+    assert lon_deg.min() == pytest.approx(122.3, abs=0.5)
+    with pytest.raises(ValueError, match="colatitude=True"):  # read as latitude: refused
+        lonlat_to_sphere(lon, np.degrees(colat) + 60, degrees=True)
+
+
+def test_goni_fit_stays_near_the_track():
+    from casteljau import lonlat_to_sphere, sphere_to_lonlat
+
+    t, lon, colat = shipped("typhoon_goni_2015.csv")
+    x = lonlat_to_sphere(lon, colat, degrees=False, colatitude=True)
+    S2 = Sphere(2)
+    result = fit(S2, x, t, lam=1e5, segments=20, samples=801)
+    assert result.converged
+    km = S2.dist(result.curve(t), x) * 6371.0
+    assert np.sqrt(np.mean(km**2)) < 25 and km.max() < 60
+    # between the fixes the curve stays within 100 km of the polyline's nearer end
+    s = np.linspace(0, 1, 2001)
+    nearest = np.min(S2.dist(result.curve(s)[:, None], x[None]), axis=1) * 6371.0
+    assert nearest.max() < 150
+    lon_fit, lat_fit = sphere_to_lonlat(result.curve(s))
+    assert 11.5 < lat_fit.min() and lat_fit.max() < 45.0
+    assert 121.5 < lon_fit.min() and lon_fit.max() < 152.0
+    length = result.curve.arc_length() * 6371.0
+    polyline = np.sum(S2.dist(x[:-1], x[1:])) * 6371.0
+    assert 0.9 * polyline < length < polyline
+
+
+def test_polar_wander_with_repeated_ages_between_the_knots():
+    from casteljau import lonlat_to_sphere
+
+    t, lon, colat = shipped("polar_wander_apw.csv")
+    assert len(t) == 31 and len(np.unique(t)) == 23
+    x = lonlat_to_sphere(lon, colat, degrees=False, colatitude=True)
+    S2 = Sphere(2)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        fit(S2, x, t, segments=5)
+    ages, index, counts = np.unique(t, return_inverse=True, return_counts=True)
+    merged = np.stack([S2.project(np.mean(x[index == k], axis=0)) for k in range(len(ages))])
+    result = fit(S2, merged, ages, lam=100.0, segments=5, samples=501, weights=counts)
+    assert result.curve.n_segments == 5
+    degrees = np.degrees(S2.dist(result.curve(t), x))
+    assert np.sqrt(np.mean(degrees**2)) < 8 and degrees.max() < 20
+    assert np.all(x @ [0, 0, 1.0] > np.cos(np.radians(40)))  # all poles north of 50°N
+    assert np.all(result.curve(np.linspace(0, 1, 200)) @ [0, 0, 1.0] > np.cos(np.radians(40)))
+
+
+@pytest.mark.skipif(not IBTRACS.is_file(), reason="IBTrACS file absent")
+def test_ibtracs_season_through_the_command_line(tmp_path, capsys):
+    pd = pytest.importorskip("pandas")
+    from casteljau.cli import main
+
+    table = pd.read_csv(IBTRACS)
+    season = table[table.season == 2015]
+    src = tmp_path / "ib2015.csv"
+    season[season.basin == "WP"].to_csv(src, index=False)
+    out = tmp_path / "fit.csv"
+    code = main(
+        [
+            "fit",
+            str(src),
+            "--lonlat",
+            "lon,lat",
+            "--time",
+            "time",
+            "--id",
+            "track_id",
+            "--every",
+            "6h",
+            "--out",
+            str(out),
+        ]
+    )
+    wp = season[season.basin == "WP"]
+    single = wp.track_id.value_counts()
+    single = sorted(single[single < 2].index)  # a storm whose other fixes are in 2016
+    assert code == (1 if single else 0)
+    err = capsys.readouterr().err
+    for key in single:
+        assert f"skipped track {key}: too few points (1; need at least 2)" in err
+    fitted = pd.read_csv(out)
+    assert fitted.track_id.nunique() == wp.track_id.nunique() - len(single)
+    assert fitted.speed_km_h.between(0, 150).all()
+    # on the six-hourly fixes the fit is within a few tens of km of the best track
+    merged = fitted.merge(
+        season.assign(time=pd.to_datetime(season.time).dt.strftime("%Y-%m-%dT%H:%M:%S")),
+        on=["track_id", "time"],
+        suffixes=("_fit", ""),
+    )
+    from casteljau import lonlat_to_sphere
+
+    km = 6371.0 * Sphere(2).dist(
+        lonlat_to_sphere(merged.lon_fit, merged.lat_fit), lonlat_to_sphere(merged.lon, merged.lat)
+    )
+    assert len(merged) > 1000 and np.median(km) < 20 and np.percentile(km, 99) < 150

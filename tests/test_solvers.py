@@ -110,11 +110,12 @@ def riemannian_mean_residual(base, x, points):
 @pytest.mark.parametrize("method", ["lbfgs", "cg"])
 def test_quadratic_reaches_minimiser(method):
     problem, minimiser = quadratic_problem()
-    result = minimize(problem, np.zeros_like(minimiser), method)
+    # the gradient tolerance is relative to the start's gradient (here 580)
+    result = minimize(problem, np.zeros_like(minimiser), method, gradient_tolerance=1e-12)
     assert isinstance(result, SolverResult)
     assert result.converged, result.reason
     assert result.reason.startswith("gradient norm")
-    assert result.gradient_norm <= 1e-9
+    assert result.gradient_norm <= 1e-12 * result.history["gradient_norm"][0]
     assert np.max(np.abs(result.x - minimiser)) < 1e-8
     assert result.cost < 1e-16
     assert result.iterations < 250
@@ -310,7 +311,7 @@ def test_stationary_start_stops_at_iteration_zero(method):
     result = minimize(problem, minimiser, method)
     assert result.iterations == 0
     assert result.converged
-    assert result.reason == "gradient norm 0 ≤ 1e-09"
+    assert result.reason == "gradient norm 0 ≤ 1e-09 × the start's (0)"
     assert result.cost_evaluations == result.gradient_evaluations == 1
     np.testing.assert_array_equal(result.x, minimiser)
     assert result.history["cost"] == [0.0]
@@ -405,7 +406,7 @@ def test_loose_tolerances_stop_earlier(sphere_case):
     result = minimize(problem, x0, "lbfgs", gradient_tolerance=1e-3)
     assert result.converged
     assert result.reason.startswith("gradient norm")
-    assert 1e-3 >= result.gradient_norm
+    assert 1e-3 * result.history["gradient_norm"][0] >= result.gradient_norm
     result = minimize(problem, x0, "gradient_descent", gradient_tolerance=0.0, step_tolerance=1e-4)
     assert result.reason.startswith("step length")
     assert result.history["step_length"][-1] <= 1e-4
@@ -441,7 +442,7 @@ def test_quiet_by_default(capsys, sphere_case):
 def test_hager_zhang_rule_and_periodic_restarts():
     problem, minimiser = quadratic_problem()
     x0 = np.zeros_like(minimiser)
-    hz = minimize(problem, x0, "cg", beta_rule="hager_zhang")
+    hz = minimize(problem, x0, "cg", beta_rule="hager_zhang", gradient_tolerance=1e-12)
     assert hz.converged
     assert np.max(np.abs(hz.x - minimiser)) < 1e-8
     # restarting after every step turns CG into steepest descent with a Wolfe search

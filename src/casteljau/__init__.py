@@ -13,8 +13,22 @@ the De Casteljau tree.
 2.6497
 """
 
+from .convert import (
+    TimeAxis,
+    longitude_convention,
+    lonlat_to_sphere,
+    matrices_to_quaternions,
+    matrices_to_rotation,
+    poses_to_se3,
+    quaternions_to_matrices,
+    rotations_to_matrices,
+    se3_to_poses,
+    sphere_to_lonlat,
+    to_float_times,
+)
 from .curve import BezierCurve
 from .fit import FitResult, fit, interpolate
+from .io import load, save
 from .manifolds import *  # noqa: F403
 from .manifolds import __all__ as _manifolds
 from .objective import FittingProblem, acceleration
@@ -31,5 +45,18 @@ __all__ = [
     "fit",
     "interpolate",
     "minimize",
+    "TimeAxis",
+    "load",
+    "longitude_convention",
+    "lonlat_to_sphere",
+    "matrices_to_quaternions",
+    "matrices_to_rotation",
+    "poses_to_se3",
+    "quaternions_to_matrices",
+    "rotations_to_matrices",
+    "save",
+    "se3_to_poses",
+    "sphere_to_lonlat",
+    "to_float_times",
     *_manifolds,
 ]

@@ -1,4 +1,4 @@
-"""Command line: ``casteljau demo`` and ``casteljau paper``."""
+"""Command line: ``casteljau demo``, ``casteljau paper`` and ``casteljau fit``."""
 
 from __future__ import annotations
 
@@ -49,6 +49,458 @@ def _paper(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- casteljau fit ----------------------------------------------------------------------
+
+EARTH_RADIUS_KM = 6371.0
+
+FIT_DESCRIPTION = """\
+Fit one smooth C¹ composite Bézier curve per track of a table of trajectories and
+write the curves resampled, in the input's own coordinates, with their speed.
+
+The coordinates are one of
+  --lonlat LON,LAT        longitude and latitude in degrees (S²); output lon/lat in
+                          the input's longitude convention ([0, 360) or (-180, 180])
+                          and the speed in km/h (km per time unit for numeric times)
+                          on a sphere of radius 6371 km
+  --quat QX,QY,QZ,QW      unit quaternions, scalar last (SO(3)); output quaternions
+                          with continuous signs and the angular speed in rad per unit
+  --columns C1,...,Cn     points of ℝⁿ (default) or, with --manifold sphere, of the
+                          unit sphere Sⁿ⁻¹; speed per time unit
+
+--time names the time column: ISO-8601 date/times (output as ISO date/times) or
+numbers. --id groups the rows into tracks (one fit each, rows sorted by time); without
+it the whole table is one track. The resampled times are every --every (a duration:
+1h, 30min, 6h, 1D; a number for numeric times) or --samples equispaced times per
+track (default 101).
+
+INPUT and OUTPUT are CSV, or Parquet when the name ends in .parquet or .pq (needs
+pyarrow). pandas is needed: pip install 'casteljau[table]'. OUTPUT is written
+atomically (a temporary file, then a rename) and never over INPUT. --curves writes
+the fitted curves, keyed by track id, with casteljau.save (.npz or .json); --plot
+draws the tracks and their fits to a PNG (needs matplotlib).
+
+A bad track (too few points, NaN, a latitude out of range, times that cannot be
+parsed or that repeat) is skipped with one line on stderr naming it and the reason.
+Progress over the tracks goes to stderr: a bar on a terminal (with tqdm installed),
+otherwise a line every few seconds.
+
+Exit status: 0 every track fitted, 1 some tracks skipped (or none fitted), 2 usage
+errors (bad options, missing columns, unreadable INPUT, OUTPUT = INPUT).
+"""
+
+
+class UsageError(Exception):
+    """A mistake in the command line or the input table: exit status 2."""
+
+
+class TrackError(Exception):
+    """A track that cannot be fitted: skipped."""
+
+
+def add_fit_parser(sub) -> None:
+    p = sub.add_parser(
+        "fit",
+        help="fit curves to a table of trajectories (CSV or Parquet)",
+        description=FIT_DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("input", metavar="INPUT", help="table of positions (.csv, .parquet)")
+    kind = p.add_mutually_exclusive_group(required=True)
+    kind.add_argument(
+        "--lonlat", metavar="LON,LAT", help="longitude and latitude columns (degrees)"
+    )
+    kind.add_argument("--quat", metavar="QX,QY,QZ,QW", help="quaternion columns (scalar last)")
+    kind.add_argument("--columns", metavar="C1,...,Cn", help="coordinate columns (ℝⁿ or Sⁿ⁻¹)")
+    p.add_argument(
+        "--manifold",
+        choices=["euclidean", "sphere"],
+        default="euclidean",
+        help="with --columns: ℝⁿ (default) or the unit sphere Sⁿ⁻¹ (rows must be unit vectors)",
+    )
+    p.add_argument("--time", required=True, metavar="TIME", help="time column (ISO or numbers)")
+    p.add_argument("--id", metavar="ID", help="track id column: one fit per track")
+    p.add_argument(
+        "--lam", type=float, default=10.0, help="data weight λ (default 10; inf interpolates)"
+    )
+    p.add_argument(
+        "--segments",
+        type=int,
+        help="Bézier segments per track (default: one per "
+        "data interval up to 50 points, then about one per 10 points)",
+    )
+    p.add_argument("--degree", type=int, default=3, help="degree of the segments (default 3)")
+    p.add_argument(
+        "--time-unit",
+        default="h",
+        help="unit of the fit's float times for date/time input (default h); λ is per this unit",
+    )
+    every = p.add_mutually_exclusive_group()
+    every.add_argument("--every", metavar="DURATION", help="resample every DURATION (1h, 30min)")
+    every.add_argument("--samples", type=int, metavar="N", help="N equispaced times per track")
+    p.add_argument(
+        "--out", required=True, metavar="OUTPUT", help="resampled curves (.csv, .parquet)"
+    )
+    p.add_argument("--plot", metavar="PNG", help="draw the tracks and the fits to this file")
+    p.add_argument("--curves", metavar="FILE", help="save the fitted curves (.npz or .json)")
+    p.set_defaults(func=_fit)
+
+
+def _names(text: str, count: int | None, option: str) -> list[str]:
+    names = [n.strip() for n in text.split(",")]
+    if any(not n for n in names) or (count is not None and len(names) != count):
+        need = f"{count} column names" if count else "column names"
+        raise UsageError(f"{option} takes {need} separated by commas, got {text!r}")
+    return names
+
+
+def _pandas():
+    try:
+        import pandas as pd
+    except ImportError:
+        raise UsageError(
+            "casteljau fit reads tables with pandas: pip install 'casteljau[table]'"
+        ) from None
+    return pd
+
+
+def _is_parquet(path: str) -> bool:
+    return path.lower().endswith((".parquet", ".pq"))
+
+
+def _read_table(path: str):
+    import os
+
+    pd = _pandas()
+    if not os.path.isfile(path):
+        raise UsageError(f"cannot read {path!r}: no such file")
+    try:
+        if _is_parquet(path):
+            return pd.read_parquet(path)
+        return pd.read_csv(path)
+    except ImportError as err:
+        raise UsageError(f"reading Parquet needs pyarrow ({err}): pip install pyarrow") from None
+    except Exception as err:  # a table that pandas cannot read
+        raise UsageError(f"cannot read {path!r}: {err}") from None
+
+
+def _write_atomically(path: str, write) -> None:
+    import os
+    import tempfile
+
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".casteljau-", suffix=os.path.splitext(path)[1])
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+
+
+def _same_file(a: str, b: str) -> bool:
+    import os
+
+    return os.path.realpath(a) == os.path.realpath(b) or (
+        os.path.exists(b) and os.path.exists(a) and os.path.samefile(a, b)
+    )
+
+
+class _Progress:
+    """A tqdm bar on a terminal, else a line on stderr every few seconds."""
+
+    def __init__(self, total: int, every: float = 5.0):
+        self.total, self.done, self.skipped, self.every = total, 0, 0, every
+        self.start = self.last = time.perf_counter()
+        self.bar = None
+        if sys.stderr.isatty():
+            try:
+                from tqdm import tqdm
+
+                self.bar = tqdm(total=total, unit="track", file=sys.stderr, leave=False)
+            except ImportError:
+                pass
+
+    def write(self, text: str) -> None:
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr)
+
+    def step(self, skipped: bool) -> None:
+        self.done += 1
+        self.skipped += skipped
+        if self.bar is not None:
+            self.bar.update(1)
+            return
+        now = time.perf_counter()
+        if now - self.last >= self.every and self.done < self.total:
+            self.last = now
+            print(
+                f"casteljau fit: {self.done}/{self.total} tracks, {self.skipped} skipped, "
+                f"{now - self.start:.0f} s",
+                file=sys.stderr,
+            )
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _track_points(args, frame, columns, manifold):
+    """Points of one track (and the longitude convention for --lonlat)."""
+    from .convert import as_manifold_points, longitude_convention, lonlat_to_sphere
+
+    values = frame[columns].to_numpy(dtype=float, na_value=np.nan)
+    if args.lonlat:
+        lon, lat = values[:, 0], values[:, 1]
+        return lonlat_to_sphere(lon, lat), longitude_convention(lon)
+    if args.quat:
+        from .convert import quaternions_to_matrices
+
+        return quaternions_to_matrices(values), None
+    bad = ~np.all(np.isfinite(values), axis=1)
+    if np.any(bad):
+        raise ValueError(f"row {int(np.argmax(bad))}: NaN or inf in the coordinates")
+    return as_manifold_points(manifold, values), None
+
+
+def _resample_times(args, curve, axis):
+    lo, hi = curve.domain
+    if args.every is None:
+        n = 101 if args.samples is None else args.samples
+        return np.linspace(lo, hi, n)
+    step = args.every_float if axis.origin is None else args.every_ns / axis.nanoseconds
+    times = lo + step * np.arange(int(np.floor((hi - lo) / step * (1 + 1e-12))) + 1)
+    return np.minimum(times, hi)
+
+
+def _fit_track(args, frame, columns, manifold):
+    """Fit one track; returns (fit result, output table, data points)."""
+    from . import fit
+    from .convert import matrices_to_quaternions, sphere_to_lonlat, to_float_times
+
+    pd = _pandas()
+    if len(frame) < 2:
+        raise TrackError(f"too few points ({len(frame)}; need at least 2)")
+    raw_times = frame[args.time]
+    if raw_times.isna().any():
+        i = int(np.argmax(raw_times.isna().to_numpy()))
+        raise TrackError(f"row {i}: time is missing")
+    try:
+        times, axis = to_float_times(raw_times.to_numpy(), args.time_unit)
+    except ValueError as err:
+        raise TrackError(str(err)) from None
+    order = np.argsort(times, kind="stable")
+    frame, times = frame.iloc[order], times[order]
+    try:
+        points, convention = _track_points(args, frame, columns, manifold)
+    except ValueError as err:
+        raise TrackError(str(err)) from None
+    if np.any(np.diff(times) == 0):
+        i = int(np.argmax(np.diff(times) == 0))
+        raise TrackError(f"repeated time {raw_times.iloc[order[i]]!r} (rows {i} and {i + 1})")
+    segments = args.segments
+    samples = 1601 if segments is None else max(1601, 4 * args.degree * segments + 1)
+    try:
+        result = fit(
+            manifold,
+            points,
+            times,
+            lam=args.lam,
+            degree=args.degree,
+            samples=samples,
+            segments=segments,
+        )
+    except ValueError as err:
+        raise TrackError(str(err)) from None
+    result.curve.time_axis = axis
+    s = _resample_times(args, result.curve, axis)
+    out_points = result.curve(s)
+    speed = result.curve.speed(s)
+    out = {}
+    out[args.time] = (
+        np.datetime_as_string(axis.to_datetime(s), unit="s") if axis.origin is not None else s
+    )
+    if args.lonlat:
+        lon, lat = sphere_to_lonlat(out_points, convention=convention)
+        out[columns[0]], out[columns[1]] = lon, lat
+        if axis.origin is not None:
+            out["speed_km_h"] = speed * EARTH_RADIUS_KM * 3.6e12 / axis.nanoseconds
+        else:
+            out["speed_km_per_time_unit"] = speed * EARTH_RADIUS_KM
+    elif args.quat:
+        q = matrices_to_quaternions(out_points)
+        for k, name in enumerate(columns):
+            out[name] = q[:, k]
+        out[f"speed_rad_per_{axis.unit}" if axis.origin is not None else "speed"] = speed
+    else:
+        for k, name in enumerate(columns):
+            out[name] = out_points[:, k]
+        out[f"speed_per_{axis.unit}" if axis.origin is not None else "speed"] = speed
+    return result, pd.DataFrame(out), points
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from .manifolds import Euclidean, Rotations, Sphere
+
+    try:
+        return _fit_tables(args, Euclidean, Rotations, Sphere)
+    except UsageError as err:
+        print(f"casteljau fit: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
+    for option in ("out", "plot", "curves"):
+        target = getattr(args, option)
+        if target is not None and _same_file(args.input, target):
+            raise UsageError(f"--{option} {target!r} is the INPUT file; refusing to overwrite it")
+    if args.samples is not None and args.samples < 2:
+        raise UsageError(f"--samples must be at least 2, got {args.samples}")
+    if args.degree < 2:
+        raise UsageError(f"--degree must be at least 2, got {args.degree}")
+    if args.segments is not None and args.segments < 1:
+        raise UsageError(f"--segments must be at least 1, got {args.segments}")
+    if not args.lam >= 0:
+        raise UsageError(f"--lam must be ≥ 0 (inf interpolates), got {args.lam}")
+    if args.curves is not None and not args.curves.lower().endswith((".npz", ".json")):
+        raise UsageError(f"--curves {args.curves!r}: use a .npz or .json file name")
+    if args.plot is not None:
+        try:
+            import matplotlib
+
+            matplotlib.use("Agg")
+        except ImportError:
+            raise UsageError("--plot needs matplotlib: pip install 'casteljau[plot]'") from None
+    pd = _pandas()
+    args.every_ns = args.every_float = None
+    if args.every is not None:
+        try:
+            args.every_float = float(args.every)
+        except ValueError:
+            pass
+        try:
+            args.every_ns = pd.Timedelta(args.every).value
+        except ValueError:
+            if args.every_float is None:
+                raise UsageError(
+                    f"--every {args.every!r} is not a duration (e.g. 1h, 30min, 6h, 1D)"
+                ) from None
+        if (args.every_ns is not None and args.every_ns <= 0) or (
+            args.every_float is not None and args.every_float <= 0
+        ):
+            raise UsageError(f"--every must be positive, got {args.every!r}")
+    try:
+        from .convert import _unit
+
+        _unit(args.time_unit)
+    except ValueError as err:
+        raise UsageError(f"--time-unit: {err}") from None
+    if args.lonlat:
+        columns, manifold = _names(args.lonlat, 2, "--lonlat"), Sphere(2)
+    elif args.quat:
+        columns, manifold = _names(args.quat, 4, "--quat"), Rotations(3)
+    else:
+        columns = _names(args.columns, None, "--columns")
+        if args.manifold == "sphere":
+            if len(columns) < 2:
+                raise UsageError("--manifold sphere needs at least 2 columns")
+            manifold = Sphere(len(columns) - 1)
+        else:
+            manifold = Euclidean(len(columns))
+    table = _read_table(args.input)
+    needed = [*columns, args.time, *([args.id] if args.id else [])]
+    missing = [c for c in needed if c not in table.columns]
+    if missing:
+        raise UsageError(
+            f"INPUT has no column {missing[0]!r}; its columns are "
+            + ", ".join(map(str, table.columns))
+        )
+    if args.id:
+        groups = list(table.groupby(args.id, sort=False, dropna=False))
+    else:
+        groups = [(None, table)]
+    progress = _Progress(len(groups))
+    results, tables, data = {}, [], {}
+    skipped = 0
+    try:
+        for key, frame in groups:
+            key = key[0] if isinstance(key, tuple) and len(key) == 1 else key
+            name = "the table" if key is None else f"track {key}"
+            try:
+                result, out, points = _fit_track(args, frame, columns, manifold)
+            except TrackError as err:
+                skipped += 1
+                progress.write(f"casteljau fit: skipped {name}: {err}")
+                progress.step(True)
+                continue
+            if args.id:
+                out.insert(0, args.id, key)
+            tables.append(out)
+            results["track" if key is None else str(key)] = result
+            data["track" if key is None else str(key)] = points
+            progress.step(False)
+    finally:
+        progress.close()
+    if tables:
+        output = pd.concat(tables, ignore_index=True)
+    else:
+        output = pd.DataFrame(columns=[*([args.id] if args.id else []), args.time, *columns])
+    try:
+        if _is_parquet(args.out):
+            _write_atomically(args.out, lambda p: output.to_parquet(p, index=False))
+        else:
+            _write_atomically(args.out, lambda p: output.to_csv(p, index=False))
+    except ImportError as err:
+        raise UsageError(f"writing Parquet needs pyarrow ({err}): pip install pyarrow") from None
+    except OSError as err:
+        raise UsageError(f"cannot write {args.out!r}: {err}") from None
+    if args.curves is not None and results:
+        from .io import save
+
+        save(results, args.curves)
+    if args.plot is not None and results:
+        _plot(args, results, data, manifold)
+    print(
+        f"casteljau fit: {len(results)} fitted, {skipped} skipped, {len(output)} rows "
+        f"to {args.out}",
+        file=sys.stderr,
+    )
+    return 0 if skipped == 0 and results else 1
+
+
+def _plot(args, results, data, manifold) -> None:
+    from .plot import _pyplot
+
+    plt = _pyplot()
+    if args.lonlat:
+        from .plot import plot_lonlat
+
+        ax = plot_lonlat(results, legend=len(results) <= 12)
+        ax.set_title(f"{len(results)} tracks (dots) and their fits (lines), λ = {args.lam:g}")
+        fig = ax.figure
+    else:
+        fig, axes = plt.subplots(
+            manifold.point_shape[0],
+            1,
+            sharex=True,
+            squeeze=False,
+            figsize=(7, 1.6 * manifold.point_shape[0] + 1),
+        )
+        for name, result in results.items():
+            t, points = result.curve.sample(400)
+            shown = points.reshape(len(points), -1)
+            raw = data[name].reshape(len(data[name]), -1)
+            for k, ax in enumerate(axes[:, 0]):
+                line = ax.plot(t, shown[:, k], lw=1)[0]
+                ax.plot(result.problem.t, raw[:, k], ".", color=line.get_color(), ms=3)
+        fig.tight_layout()
+    _write_atomically(args.plot, lambda p: fig.savefig(p, dpi=110, format="png"))
+    plt.close(fig)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``casteljau`` command."""
     parser = argparse.ArgumentParser(
@@ -63,6 +515,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         p = sub.add_parser(name, help=text, description=text)
         p.add_argument("--solver", default="lbfgs", choices=["lbfgs", "cg", "gradient_descent"])
         p.set_defaults(func=func)
+    add_fit_parser(sub)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

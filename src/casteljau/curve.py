@@ -15,27 +15,7 @@ from numpy.typing import ArrayLike
 from scipy import sparse
 
 from .manifolds.base import Array, Manifold, adjoint_with_tape
-
-
-def validate_knots(knots: ArrayLike, name: str = "knots") -> Array:
-    """Finite, strictly increasing 1-D array of at least two times, or ``ValueError``."""
-    try:
-        knots = np.asarray(knots, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a 1-D array of numbers") from None
-    if knots.ndim != 1 or knots.size < 2:
-        raise ValueError(f"{name} must be a 1-D array of at least 2 times, got shape {knots.shape}")
-    if not np.all(np.isfinite(knots)):
-        raise ValueError(f"{name} contain NaN or inf")
-    steps = np.diff(knots)
-    if np.any(steps <= 0):
-        i = int(np.argmax(steps <= 0))
-        kind = "duplicate" if steps[i] == 0 else "decreasing"
-        raise ValueError(
-            f"{name} must be strictly increasing: {name}[{i}] = {knots[i]:g} and "
-            f"{name}[{i + 1}] = {knots[i + 1]:g} are {kind}"
-        )
-    return knots
+from .validation import as_real_array, check_count, frozen, validate_knots
 
 
 def locate(knots: Array, t: ArrayLike) -> tuple[Array, Array]:
@@ -131,18 +111,31 @@ class BezierCurve:
         Control points :math:`b^i_0, \dots, b^i_K` of each segment.  Consecutive
         segments must share their junction point, :math:`b^{i-1}_K = b^i_0`.
     knots : array_like, shape ``(n_segments + 1,)``, optional
-        Increasing times :math:`t_0 < \dots < t_n`; default ``0, 1, …, n``.
+        Increasing times :math:`t_0 < \dots < t_n`, **relative to** ``origin``;
+        default ``0, 1, …, n``.
+    origin : float, optional
+        Where time starts: the curve's time ``t`` is ``origin + knots`` at the knots,
+        and ``curve(t)`` evaluates at ``t - origin``.  Default 0.  A fitted curve has
+        ``origin`` = its first knot and ``knots[0] = 0``, so that the arithmetic never
+        sees large absolute times (``1e12 + 1.5`` is ``1.5`` after the origin).
 
     Segment ``i`` is evaluated on :math:`[t_i, t_{i+1}]` at the local parameter
     :math:`u = (t - t_i)/h_i`, :math:`h_i = t_{i+1} - t_i`, by De Casteljau with
     geodesics.  Calling the curve with times of shape ``(m,)`` returns points of
-    shape ``(m, *point_shape)``; a scalar time returns one point.
+    shape ``(m, *point_shape)``; a scalar time returns one point.  ``domain`` and
+    ``times`` are absolute (``origin`` added), ``knots`` relative.  The control points
+    and knots are read-only copies of the arrays given.
     """
 
     def __init__(
-        self, manifold: Manifold, control_points: ArrayLike, knots: ArrayLike | None = None
+        self,
+        manifold: Manifold,
+        control_points: ArrayLike,
+        knots: ArrayLike | None = None,
+        *,
+        origin: float = 0.0,
     ):
-        control = np.asarray(control_points, dtype=float)
+        control = as_real_array(control_points, "control_points")
         nd = manifold.ndim
         if control.ndim != nd + 2 or control.shape[2:] != manifold.point_shape:
             raise ValueError(
@@ -164,9 +157,13 @@ class BezierCurve:
                 f"segments do not join: last and first control points of consecutive "
                 f"segments differ by up to {gap:.3g}"
             )
+        origin = as_real_array(origin, "origin")
+        if origin.ndim != 0 or not np.isfinite(origin):
+            raise ValueError(f"origin must be one finite number, got {origin}")
         self.manifold = manifold
-        self.control_points = control
-        self.knots = knots
+        self.control_points = frozen(control)
+        self.knots = frozen(knots)
+        self.origin = float(origin)
 
     @property
     def degree(self) -> int:
@@ -180,32 +177,50 @@ class BezierCurve:
 
     @property
     def domain(self) -> tuple[float, float]:
-        """The interval :math:`[t_0, t_n]`."""
-        return float(self.knots[0]), float(self.knots[-1])
+        """The interval :math:`[t_0, t_n]` in absolute time (``origin`` added)."""
+        return self.origin + float(self.knots[0]), self.origin + float(self.knots[-1])
+
+    @property
+    def times(self) -> Array:
+        """The knots in absolute time, ``origin + knots``."""
+        return self.origin + self.knots
 
     def __call__(self, t: ArrayLike, extrapolate: bool = False) -> Array:
-        """Evaluate the curve at times ``t`` (outside the domain only with ``extrapolate``)."""
-        t = np.asarray(t, dtype=float)
+        """Evaluate the curve at times ``t`` (outside the domain only with ``extrapolate``).
+
+        ``t`` is absolute time: the curve evaluates at ``t - origin``.  A curve fitted
+        to dates/times (``curve.time_axis``) also takes dates/times here.
+        """
+        from .convert import curve_times
+
+        t = curve_times(self, t)
         scalar = t.ndim == 0
         t = np.atleast_1d(t).ravel()
         if not np.all(np.isfinite(t)):
             raise ValueError("evaluation times contain NaN or inf")
-        lo, hi = self.domain
-        slack = 1e-12 * max(1.0, hi - lo)
-        if not extrapolate and (np.any(t < lo - slack) or np.any(t > hi + slack)):
+        relative = t - self.origin
+        lo, hi = float(self.knots[0]), float(self.knots[-1])
+        # rounding of t itself is up to an ulp of the origin's size
+        slack = 1e-12 * max(1.0, hi - lo) + 4 * np.spacing(abs(self.origin))
+        if not extrapolate and (np.any(relative < lo - slack) or np.any(relative > hi + slack)):
+            lo, hi = self.domain
             raise ValueError(
                 f"times must lie in the curve's domain [{lo:g}, {hi:g}] "
                 "(pass extrapolate=True to continue the end segments)"
             )
-        segment, u = locate(self.knots, t)
-        levels, _ = de_casteljau(self.manifold, gather_control(self.control_points, segment), u)
-        points = levels[-1][0]
+        points = self._evaluate(relative)
         return points[0] if scalar else points
 
+    def _evaluate(self, relative: Array) -> Array:
+        """Points at times relative to ``origin``, shape ``(S,)``, unchecked."""
+        segment, u = locate(self.knots, relative)
+        levels, _ = de_casteljau(self.manifold, gather_control(self.control_points, segment), u)
+        return levels[-1][0]
+
     def sample(self, n: int = 201) -> tuple[Array, Array]:
-        """``n`` equispaced times over the domain and the curve's points there."""
-        t = np.linspace(*self.domain, int(n))
-        return t, self(t)
+        """``n`` equispaced (absolute) times over the domain and the curve's points there."""
+        relative = np.linspace(self.knots[0], self.knots[-1], check_count("n", n, 1))
+        return self.origin + relative, self._evaluate(relative)
 
     def junctions(self) -> Array:
         """The junction points :math:`p_0, \\dots, p_n`, shape ``(n + 1, *point_shape)``."""
@@ -216,6 +231,129 @@ class BezierCurve:
             f"BezierCurve({self.manifold!r}, degree={self.degree}, "
             f"n_segments={self.n_segments}, domain={self.domain})"
         )
+
+    # -- curve calculus: velocity, speed, arc length ---------------------------
+
+    def _local_times(self, t: ArrayLike, extrapolate: bool) -> tuple[Array, bool]:
+        """Times as stored (relative to ``origin``), flattened, checked against the domain."""
+        from .convert import curve_times
+
+        t = curve_times(self, t)
+        scalar = t.ndim == 0
+        t = np.atleast_1d(t).ravel()
+        if not np.all(np.isfinite(t)):
+            raise ValueError("evaluation times contain NaN or inf")
+        origin = getattr(self, "origin", 0.0)
+        relative = t - origin
+        lo, hi = float(self.knots[0]), float(self.knots[-1])
+        slack = 1e-12 * max(1.0, hi - lo) + 4 * np.spacing(abs(origin))
+        if not extrapolate and (np.any(relative < lo - slack) or np.any(relative > hi + slack)):
+            lo, hi = self.domain
+            raise ValueError(
+                f"times must lie in the curve's domain [{lo:g}, {hi:g}] "
+                "(pass extrapolate=True to continue the end segments)"
+            )
+        return relative, scalar
+
+    def _point_and_velocity(self, t: Array) -> tuple[Array, Array]:
+        r"""Points :math:`B(t)` and velocities :math:`B'(t)` at stored times ``t``, shape ``(S,)``.
+
+        Forward mode through the De Casteljau tree: every node
+        :math:`x^{[k]}_i = g(u; x^{[k-1]}_i, x^{[k-1]}_{i+1})` has the derivative
+        :math:`D_a g[\dot a] + D_b g[\dot b] + \partial_u g`
+        (:meth:`Manifold.differential_geodesic`), the control points having none; the
+        root's derivative is :math:`dB/du`, and :math:`dB/dt = (dB/du)/h_i`.
+        """
+        M = self.manifold
+        segment, u = locate(self.knots, t)
+        level = gather_control(self.control_points, segment)
+        velocity = None
+        for _ in range(self.degree):
+            a, b = level[:-1], level[1:]
+            uu = np.broadcast_to(u[None, :], M.batch_shape(a))
+            xi = None if velocity is None else velocity[:-1]
+            eta = None if velocity is None else velocity[1:]
+            velocity = M.differential_geodesic(a, b, uu, xi, eta, rate=np.ones(uu.shape))
+            level = M.geodesic(a, b, uu)
+        h = np.diff(self.knots)[segment]
+        return level[0], M.expand(1.0 / h) * velocity[0]
+
+    def derivative(self, t: ArrayLike, extrapolate: bool = False) -> Array:
+        r"""Velocity :math:`\mathbf B'(t)`, a tangent vector at :math:`\mathbf B(t)` per time.
+
+        Exact (to rounding): the forward differential of the De Casteljau tree
+        (paper, eq. (3)), each geodesic contributing its Jacobi fields
+        (:meth:`Manifold.differential_geodesic`), divided by the segment length
+        :math:`h_i` for the time scale.  Tangent vectors use the manifold's
+        representation (e.g. left-trivialised skew matrices on SO(n), lifts at the
+        returned representative on the Grassmannian).  At an interior knot the
+        right segment is used; C¹ curves give the same vector from both sides.
+        The unit is manifold distance per unit of ``t``.  Shape as for ``curve(t)``.
+        """
+        t, scalar = self._local_times(t, extrapolate)
+        velocity = self._point_and_velocity(t)[1]
+        return velocity[0] if scalar else velocity
+
+    def speed(self, t: ArrayLike, extrapolate: bool = False) -> Array:
+        r"""Speed :math:`\|\mathbf B'(t)\|_{\mathbf B(t)}` (distance per unit of ``t``)."""
+        t, scalar = self._local_times(t, extrapolate)
+        points, velocity = self._point_and_velocity(t)
+        speed = self.manifold.norm(points, velocity)
+        return speed[0] if scalar else speed
+
+    def arc_length(
+        self,
+        t0: ArrayLike | None = None,
+        t1: ArrayLike | None = None,
+        samples: int = 8,
+        rtol: float = 1e-10,
+        extrapolate: bool = False,
+    ) -> float:
+        r"""Length :math:`\int_{t_0}^{t_1} \|\mathbf B'(t)\|\,dt` (default: the whole domain).
+
+        Adaptive Gauss–Legendre quadrature of the speed (:meth:`speed`), ``samples``
+        nodes per piece, starting from the Bézier segments between ``t0`` and ``t1``:
+        a piece whose rule disagrees with the rule on its two halves by more than its
+        share of ``rtol`` times the length is halved, until all agree.  The speed is
+        analytic inside a segment, except where the velocity nearly vanishes (a cusp:
+        a kink of the norm), which the halving resolves.  Signed: swapping ``t0`` and
+        ``t1`` flips the sign.
+        """
+        lo, hi = self.domain
+        ends = [
+            self._local_times(end, extrapolate)[0][0]
+            for end in (lo if t0 is None else t0, hi if t1 is None else t1)
+        ]
+        a, b = float(min(ends)), float(max(ends))
+        if a == b:
+            return 0.0
+        inner = self.knots[(self.knots > a) & (self.knots < b)]
+        cuts = np.concatenate([[a], inner, [b]])
+        left, right = cuts[:-1], cuts[1:]
+        nodes, weights = np.polynomial.legendre.leggauss(int(samples))
+
+        def rule(lo: Array, hi: Array) -> Array:
+            half = 0.5 * (hi - lo)[:, None]
+            times = (0.5 * (lo + hi))[:, None] + half * nodes
+            points, velocity = self._point_and_velocity(times.ravel())
+            speed = self.manifold.norm(points, velocity).reshape(times.shape)
+            return np.sum(half * weights * speed, axis=1)
+
+        length, scale = 0.0, None
+        for _ in range(60):
+            mid = 0.5 * (left + right)
+            whole, halves = rule(left, right), rule(left, mid) + rule(mid, right)
+            if scale is None:
+                scale = max(float(np.sum(halves)), 1e-300)
+            done = np.abs(whole - halves) <= rtol * scale * (right - left) / (b - a)
+            length += float(np.sum(halves[done]))
+            left, right, mid = left[~done], right[~done], mid[~done]
+            if left.size == 0:
+                break
+            left, right = np.concatenate([left, mid]), np.concatenate([mid, right])
+        else:
+            length += float(np.sum(rule(left, right)))
+        return length if ends[0] <= ends[1] else -length
 
 
 class C1Layout:
@@ -306,8 +444,8 @@ class C1Layout:
                     w_minus, w_p = manifold.adjoint_geodesic(
                         control[i - 1, 1], control[i, 0], tau[i - 1], grad[i, 1]
                     )
-                    grad[i - 1, 1] += w_minus
-                    grad[i, 0] += w_p
+                    grad[i - 1, 1] += manifold.to_tangent(control[i - 1, 1], w_minus)
+                    grad[i, 0] += manifold.to_tangent(control[i, 0], w_p)
         total = np.zeros((self.n_free + self.n_segments + 1, *grad.shape[2:]))
         np.add.at(total, self.source[self.stored], grad[self.stored])
         return total[: self.n_free]

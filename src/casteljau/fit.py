@@ -8,10 +8,21 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .convert import prepare_inputs
 from .curve import BezierCurve
 from .manifolds.base import Array, Manifold
+from .manifolds.rotations import Rotations
 from .objective import FittingProblem
 from .solvers import SolverResult, minimize
+from .validation import (
+    as_real_array,
+    check_callback,
+    check_keywords,
+    check_on_manifold,
+    convert_rotation,
+    is_rotation,
+    solver_option_names,
+)
 
 
 @dataclass
@@ -73,6 +84,8 @@ def fit(
     segments: int | None = None,
     weights: ArrayLike | None = None,
     solver: str = "lbfgs",
+    time_unit: str = "h",
+    scalar_first: bool = False,
     **solver_options: Any,
 ) -> FitResult:
     r"""Fit a C¹ composite Bézier curve to manifold-valued data.
@@ -87,8 +100,14 @@ def fit(
         Where the data live, e.g. ``casteljau.Sphere(2)``.
     data : array_like, shape ``(m, *point_shape)``
         Data points.
+        On ``Rotations(3)`` also a scipy ``Rotation`` (a stack) or quaternions of
+        shape ``(m, 4)``; on ``SpecialEuclidean(3)`` also ``(rotations,
+        translations)`` pairs (see :func:`casteljau.convert.prepare_inputs`).
     t : array_like, shape ``(m,)``, optional
-        Strictly increasing times; default ``0, …, m-1``.
+        Strictly increasing times; default ``0, …, m-1``.  Numbers, or dates/times
+        (``numpy.datetime64``, ``datetime``, ISO-8601 strings, pandas), which become
+        float times in ``time_unit`` since the first one; the curve records them in
+        ``curve.time_axis`` and then accepts dates/times too.
     lam : float
         Data weight λ ≥ 0; ``numpy.inf`` interpolates (see :func:`interpolate`).
     degree : int
@@ -105,14 +124,27 @@ def fit(
     solver : str
         ``"lbfgs"`` (default), ``"cg"`` or ``"gradient_descent"`` (the paper's, with
         Armijo steps; for reproduction).
+    time_unit : str
+        Unit of the float times when ``t`` holds dates/times (``"h"``, ``"min"``,
+        ``"s"``, ``"D"``, ...).
+    scalar_first : bool
+        Quaternion data in ``(w, x, y, z)`` order instead of scipy's ``(x, y, z, w)``.
     **solver_options :
         Passed to :func:`casteljau.solvers.minimize` (tolerances, ``max_iterations``,
-        ``verbose``, ``callback``, ...).
+        ``verbose``, ``callback``, ...).  A name that is neither a parameter of
+        ``fit`` nor an option of a solver raises ``TypeError`` with the closest valid
+        name (``lamda=1``: "did you mean 'lam'?").
 
     Returns
     -------
     FitResult
     """
+    check_keywords(solver_options, fit, solver_option_names(), hints={"method": "solver"})
+    check_callback(solver_options.get("callback"))
+    data = _rotation_data(manifold, data)
+    data, t, time_axis = prepare_inputs(manifold, data, t, time_unit, scalar_first=scalar_first)
+    if knots is not None:
+        knots = time_axis.to_float(knots)
     problem = FittingProblem(
         manifold,
         data,
@@ -127,8 +159,10 @@ def fit(
     x0 = _start(problem, init)
     result = minimize(problem, x0, method=solver, **solver_options)
     acc, data_term = problem.parts(result.x)
+    curve = problem.curve(result.x)
+    curve.time_axis = time_axis
     return FitResult(
-        curve=problem.curve(result.x),
+        curve=curve,
         x=result.x,
         cost=acc + data_term,
         acceleration=acc,
@@ -160,6 +194,18 @@ def interpolate(
     return fit(manifold, data, t, lam=np.inf, degree=degree, samples=samples, init=init, **options)
 
 
+def _rotation_data(manifold: Manifold, data: Any) -> Any:
+    """scipy ``Rotation`` data (one stack or a list): matrices on SO(3), else ``TypeError``."""
+    many = isinstance(data, (list, tuple)) and len(data) > 0 and is_rotation(data[0])
+    if not (is_rotation(data) or many):
+        return data
+    if not (isinstance(manifold, Rotations) and manifold.n == 3):
+        convert_rotation(data, "data")
+    if many:
+        return np.stack([np.asarray(r.as_matrix(), dtype=float) for r in data])
+    return data
+
+
 def _start(problem: FittingProblem, init) -> Array:
     if init is None:
         return problem.initial_point()
@@ -169,10 +215,10 @@ def _start(problem: FittingProblem, init) -> Array:
         if init.manifold.point_shape != problem.base.point_shape:
             raise ValueError("init curve lives on a manifold with another point shape")
         return problem.from_curve(init)
-    x = np.asarray(init, dtype=float)
+    x = as_real_array(init, "init")
     if x.shape != problem.manifold.point_shape:
         raise ValueError(
             f"init as free control points must have shape {problem.manifold.point_shape}, "
             f"got {x.shape}"
         )
-    return problem.manifold.check_point(x)
+    return check_on_manifold(problem.manifold, x, "init")

@@ -29,7 +29,6 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import comb
 
 from .curve import (
     BezierCurve,
@@ -39,11 +38,23 @@ from .curve import (
     gather_control,
     locate,
     segment_sum_matrix,
-    validate_knots,
 )
 from .manifolds.base import Array, Manifold, adjoint_with_tape
-from .manifolds.euclidean import Euclidean
 from .manifolds.power import Power
+from .preconditioner import FlatPreconditioner
+from .validation import (
+    check_count,
+    check_data,
+    check_degree,
+    check_free_points,
+    check_lam,
+    check_manifold,
+    check_sample_step,
+    check_samples,
+    check_times,
+    check_weights,
+    frozen,
+)
 
 
 def _acceleration_terms(manifold: Manifold, points: Array, step: float):
@@ -62,9 +73,12 @@ def _acceleration_gradient(
     grad = np.zeros(points.shape)
     scale = 2.0 / step**3
     grad[1:-1] = -scale * residual
-    w_start, w_end = adjoint_with_tape(
-        manifold, points[:-2], points[2:], 0.5, -scale * manifold.log(mid, points[1:-1]), tape
-    )
+    # The cotangent at the midpoint is -scale·log_mid(B_j), the residual carried along its own
+    # geodesic.  Computing it by transport from the residual, rather than by a second log,
+    # keeps the two ends of every term consistent: their rounding errors (absolute, O(ε))
+    # then cancel in the second-difference structure instead of being amplified by 1/Δs³.
+    w_mid = scale * manifold.transport(points[1:-1], mid, residual)
+    w_start, w_end = adjoint_with_tape(manifold, points[:-2], points[2:], 0.5, w_mid, tape)
     grad[:-2] += w_start
     grad[2:] += w_end
     return grad
@@ -82,11 +96,9 @@ def acceleration(curve: BezierCurve, samples: int = 1601) -> float:
     at ``N = samples`` equispaced times over the curve's domain, without the
     factor 2 of eq. (6) (see the module docstring).
     """
-    samples = int(samples)
-    if samples < 3:
-        raise ValueError(f"samples must be at least 3, got {samples}")
-    t = sample_times(curve.knots, samples)
-    return _acceleration_terms(curve.manifold, curve(t), float(t[1] - t[0]))[2]
+    samples = check_count("samples", samples, 3)
+    t = sample_times(curve.knots, samples)  # relative to the curve's origin
+    return _acceleration_terms(curve.manifold, curve._evaluate(t), float(t[1] - t[0]))[2]
 
 
 class FittingProblem:
@@ -118,6 +130,14 @@ class FittingProblem:
     weights : array_like, shape ``(m,)``, optional
         Per-point weights :math:`w_i \ge 0` of the data term; default 1.
 
+    Where time starts does not matter: the problem keeps ``t`` and ``knots`` as given
+    (read-only copies, like ``data`` and ``weights``) and computes with times shifted
+    by ``origin = knots[0]`` (normally ``t[0]``), so that ``t = 1e12 + [0, 1, 2, 3]``
+    and ``t = [0, 1, 2, 3]`` are the same problem.  The shifted knots are
+    ``layout.knots``; :meth:`curve` returns curves with this ``origin``.
+    :meth:`cost`, :meth:`gradient`, :meth:`cost_and_gradient` and :meth:`parts`
+    check that ``x`` is a point of :attr:`manifold` (shape included).
+
     The point of the optimisation is the array ``x`` of shape
     ``(n_free, *point_shape)`` of free control points (:class:`C1Layout`), a point
     of :attr:`manifold` (the power manifold :math:`\mathcal M^{n_{free}}`).
@@ -135,67 +155,50 @@ class FittingProblem:
         weights: ArrayLike | None = None,
         segments: int | None = None,
     ):
-        if not isinstance(manifold, Manifold):
-            raise ValueError(
-                f"manifold must be a casteljau Manifold, got {type(manifold).__name__}"
-            )
-        data = manifold.check_point(data)
-        if data.ndim != manifold.ndim + 1:
-            raise ValueError(
-                f"data must have shape (m, {', '.join(map(str, manifold.point_shape))}), "
-                f"got {data.shape}"
-            )
+        manifold = check_manifold(manifold)
+        data = check_data(manifold, data)
         m = data.shape[0]
-        if m < 2:
-            raise ValueError(f"need at least 2 data points, got {m}")
-        t = np.arange(float(m)) if t is None else validate_knots(t, "t")
-        if t.shape != (m,):
-            raise ValueError(f"t must have one time per data point ({m}), got {t.size}")
-        try:
-            lam = float(lam)
-        except (TypeError, ValueError):
-            raise ValueError(f"lam must be a number, got {lam!r}") from None
-        if np.isnan(lam) or lam < 0:
-            raise ValueError(f"lam must be ≥ 0 (or numpy.inf for interpolation), got {lam}")
-        if int(degree) != degree or degree < 2:
-            raise ValueError(f"degree must be an integer ≥ 2, got {degree}")
-        degree = int(degree)
-        knots = _knots(t, knots, segments)
-        if t[0] < knots[0] or t[-1] > knots[-1]:
+        if t is None:
+            t = np.arange(float(m))
+        else:
+            t = check_times(t, "t")
+            if t.shape != (m,):
+                raise ValueError(f"t must have one time per data point ({m}), got {t.size}")
+        lam = check_lam(lam)
+        degree = check_degree(degree)
+        # Time starts at 0 inside: every time below is relative to the origin.
+        origin, shifted_knots = _knots(t, knots, segments)
+        shifted_t = t - origin
+        if shifted_t[0] < shifted_knots[0] or shifted_t[-1] > shifted_knots[-1]:
             raise ValueError(
                 f"data times [{t[0]:g}, {t[-1]:g}] must lie within the knots "
-                f"[{knots[0]:g}, {knots[-1]:g}]"
+                f"[{origin + shifted_knots[0]:g}, {origin + shifted_knots[-1]:g}]"
             )
-        n_segments = len(knots) - 1
-        if int(samples) != samples or samples < degree * n_segments + 1 or samples < 3:
-            raise ValueError(
-                f"samples = {samples} is too few for {n_segments} segments of degree {degree}: "
-                f"need at least {max(3, degree * n_segments + 1)}"
-            )
-        if weights is None:
-            weights = np.ones(m)
-        else:
-            weights = np.asarray(weights, dtype=float)
-            if weights.shape != (m,) or not np.all(np.isfinite(weights)) or np.any(weights < 0):
-                raise ValueError(f"weights must be {m} finite numbers ≥ 0")
-            if not np.any(weights > 0):
-                raise ValueError("weights must not all be zero")
+        n_segments = len(shifted_knots) - 1
+        samples = check_samples(samples, degree, n_segments)
+        check_sample_step(shifted_knots[-1], samples, "t" if knots is None else "knots")
+        weights = check_weights(weights, m)
         interpolation = np.isinf(lam)
-        if interpolation and (t.shape != knots.shape or np.any(np.abs(t - knots) > 0)):
+        if interpolation and (
+            shifted_t.shape != shifted_knots.shape or np.any(shifted_t != shifted_knots)
+        ):
             raise ValueError(
                 "lam = inf (interpolation) needs one data point on every knot; "
                 "with data between the knots use a finite lam"
             )
 
         self.base = manifold
-        self.data = data
-        self.t = t
+        self.data = frozen(data)
+        self.t = frozen(t)
         self.lam = lam
         self.degree = degree
-        self.samples = int(samples)
-        self.knots = knots
-        self.weights = weights
+        self.samples = samples
+        self.origin = origin
+        self.knots = frozen(origin + shifted_knots)
+        self.weights = frozen(weights)
         self.interpolation = interpolation
+        self._t = frozen(shifted_t)
+        knots = frozen(shifted_knots)
         self.layout = C1Layout(knots, degree, interpolation)
         steps = np.diff(knots)
         ratio = float(np.max(np.maximum(steps[1:] / steps[:-1], steps[:-1] / steps[1:]), initial=1))
@@ -210,78 +213,56 @@ class FittingProblem:
             )
         self.manifold = Power(manifold, self.layout.n_free)
         self.sample_step = float((knots[-1] - knots[0]) / (self.samples - 1))
+        self._point_scale = max(1.0, float(np.max(np.abs(data))))
         # Where every evaluation sits is fixed by the times alone: locate once.
         times = sample_times(knots, self.samples)
         if not interpolation:
-            times = np.concatenate([times, t])
+            times = np.concatenate([times, shifted_t])
         self._segment, self._u = locate(knots, times)
         self._segment_sum = segment_sum_matrix(self._segment, self.layout.n_segments)
 
     # -- preconditioning -----------------------------------------------------------
 
     @cached_property
-    def flat_hessian(self) -> Array:
-        r"""Hessian of :math:`F` in the flat case, an ``(n_free, n_free)`` matrix.
+    def _flat(self) -> FlatPreconditioner:
+        """The flat Hessian, assembled and factored once (:mod:`casteljau.preconditioner`)."""
+        return FlatPreconditioner(
+            self.layout,
+            self._segment,
+            self._u,
+            self.samples,
+            self.sample_step,
+            self.lam,
+            self.weights,
+        )
+
+    @property
+    def flat_hessian(self):
+        r"""Hessian of :math:`F` in the flat case, ``(n_free, n_free)``, the same per coordinate.
 
         On ℝⁿ, :math:`F` is quadratic in the free points:
         :math:`F = \|D E_s L x\|^2/\Delta s^3 + \tfrac\lambda2\|W^{1/2}(E_d L x - d)\|^2`,
         with ``L`` the (linear) C¹ layout, ``E`` the Bernstein evaluation at the sample and
         data times and ``D`` the second difference; its Hessian is
-        :math:`H = 2 (DE_sL)^\top DE_sL/\Delta s^3 + \lambda (E_dL)^\top W E_dL`, the same
-        for every coordinate.  On a manifold it is the Hessian of the model in normal
-        coordinates at vanishing curvature -- a good, cheap preconditioner.
+        :math:`H = 2 (DE_sL)^\top DE_sL/\Delta s^3 + \lambda (E_dL)^\top W E_dL`.  A sparse
+        banded matrix, or for degree 2 fitting (where the C¹ chain makes it dense) a
+        ``LinearOperator``; see :class:`~casteljau.preconditioner.FlatPreconditioner`.
         """
-        layout, K = self.layout, self.degree
-        line = Euclidean(1)
-        unit = np.eye(layout.n_free)[:, :, None]
-        zeros = None if not self.interpolation else np.zeros((layout.n_segments + 1, 1))
-        # control[i, j, k]: weight of free point k in control point j of segment i
-        control = np.stack(
-            [layout.control_points(line, unit[k], zeros)[..., 0] for k in range(layout.n_free)],
-            axis=-1,
-        )
-        j = np.arange(K + 1)
-        u = self._u[:, None]
-        bernstein = comb(K, j) * u**j * (1.0 - u) ** (K - j)
-        evaluation = np.einsum("sj,sjk->sk", bernstein, control[self._segment])
-        samples = evaluation[: self.samples]
-        second = 0.5 * (samples[:-2] + samples[2:]) - samples[1:-1]
-        hessian = 2.0 * second.T @ second / self.sample_step**3
-        if not self.interpolation:
-            at_data = evaluation[self.samples :]
-            hessian += self.lam * at_data.T @ (self.weights[:, None] * at_data)
-        return hessian
-
-    @cached_property
-    def _flat_inverse(self) -> Array:
-        hessian = self.flat_hessian
-        # A alone is blind to affine motions (λ = 0): a small ridge keeps H invertible.
-        ridge = 1e-10 * np.trace(hessian) / len(hessian)
-        return np.linalg.inv(hessian + ridge * np.eye(len(hessian)))
+        return self._flat.hessian
 
     def preconditioner(self, x: ArrayLike, gradient: ArrayLike) -> Array:
         r"""The inverse flat Hessian applied to a gradient, across tangent spaces.
 
         :math:`(Pg)_j = \sum_k (H^{-1})_{jk}\, T_{k\to j}\, g_k` with :math:`H` the
-        :attr:`flat_hessian` and :math:`T_{k\to j}` the manifold's
-        :meth:`~casteljau.manifolds.Manifold.vector_transport` from the k-th to the j-th
-        free point (by default the projection onto :math:`T_{x_j}\mathcal M`): cheap,
-        defined for any two points (parallel transport is not, between far-apart control
-        points), and exact on ℝⁿ, where :math:`P = \operatorname{Hess}F^{-1}` and one
-        preconditioned step solves the problem.  Solvers use it as the initial inverse
-        Hessian (L-BFGS) or as the preconditioner of conjugate gradients.
+        :attr:`flat_hessian` and :math:`T` the manifold's
+        :meth:`~casteljau.manifolds.Manifold.vector_transport` (by default the projection
+        onto :math:`T_{x_j}\mathcal M`), in :math:`O(n)` time
+        (:meth:`~casteljau.preconditioner.FlatPreconditioner.apply`): exact on ℝⁿ, where
+        :math:`P = \operatorname{Hess}F^{-1}` and one preconditioned step solves the problem.
+        Solvers use it as the initial inverse Hessian (L-BFGS) or as the preconditioner of
+        conjugate gradients.
         """
-        x = np.asarray(x, dtype=float)
-        g = np.asarray(gradient, dtype=float)
-        k, nd = len(x), self.base.ndim
-        pairs = (k, k, *x.shape[1:])  # [j, k]: from free point k to free point j
-        moved = self.base.vector_transport(
-            np.broadcast_to(x[None, :], pairs),
-            np.broadcast_to(x[:, None], pairs),
-            np.broadcast_to(g[None, :], pairs),
-        )
-        weights = self._flat_inverse.reshape(k, k, *(1,) * nd)
-        return np.sum(weights * moved, axis=1)
+        return self._flat.apply(self.base, np.asarray(x, dtype=float), gradient)
 
     # -- the map between free points and curves ---------------------------------
 
@@ -296,7 +277,7 @@ class FittingProblem:
 
     def curve(self, x: ArrayLike) -> BezierCurve:
         """The C¹ composite Bézier curve of the free points ``x``."""
-        return BezierCurve(self.base, self.control_points(x), self.knots)
+        return BezierCurve(self.base, self.control_points(x), self.layout.knots, origin=self.origin)
 
     def from_curve(self, curve: BezierCurve, atol: float = 1e-8) -> Array:
         """The free points of a C¹ curve with this problem's knots and degree.
@@ -310,8 +291,15 @@ class FittingProblem:
                 f"init curve has degree {curve.degree} and {curve.n_segments} segments; "
                 f"the problem needs degree {self.degree} and {len(self.knots) - 1} segments"
             )
-        if np.max(np.abs(curve.knots - self.knots)) > 1e-12 * max(1.0, np.ptp(self.knots)):
-            raise ValueError("init curve's knots differ from the problem's knots")
+        # compare absolute times, as origin difference + relative knots (exact for equal
+        # origins), to 1e-12 of the span plus the rounding of the origins themselves
+        gap = np.max(np.abs((curve.origin - self.origin) + curve.knots - self.layout.knots))
+        scale = max(abs(curve.origin), abs(self.origin), float(np.max(np.abs(self.knots))))
+        if gap > 1e-12 * float(np.ptp(self.layout.knots)) + 4 * np.spacing(scale):
+            raise ValueError(
+                f"init curve's knots (times {np.array2string(curve.times, precision=6)}) "
+                f"differ from the problem's knots {np.array2string(self.knots, precision=6)}"
+            )
         x = self.layout.free_points(curve.control_points)
         if self.interpolation:
             gap = float(np.max(self.base.dist(curve.junctions(), self.data)))
@@ -339,8 +327,8 @@ class FittingProblem:
         :math:`b^i_1 = \exp_{p_i}(h_i v_i/K)`, :math:`b^i_{K-1} = \exp_{p_{i+1}}(-h_i v_{i+1}/K)`,
         inner points on the geodesic between them -- a C¹ curve by construction.
         """
-        M, K, knots = self.base, self.degree, self.knots
-        p = _piecewise_geodesic(M, self.t, self.data, knots)
+        M, K, knots = self.base, self.degree, self.layout.knots
+        p = _piecewise_geodesic(M, self._t, self.data, knots)
         h = np.diff(knots)
         forward = M.log(p[:-1], p[1:])  # at p_i, towards p_{i+1}
         backward = M.log(p[1:], p[:-1])  # at p_{i+1}, towards p_i
@@ -355,6 +343,7 @@ class FittingProblem:
         control[:, K] = p[1:]
         if K == 2:  # one inner point: the first is free, the rest follow from C¹
             control[:, 1] = M.geodesic(p[:-1], p[1:], 0.5)
+            control[0, 1] = _quadratic_chain_start(M, p, h, velocity)
         else:
             control[:, 1] = M.exp(p[:-1], M.expand(h / K) * velocity[:-1])
             control[:, K - 1] = M.exp(p[1:], -M.expand(h / K) * velocity[1:])
@@ -372,6 +361,7 @@ class FittingProblem:
 
     def _forward_unchecked(self, x: Array):
         control = self.control_points(x)
+        self._check_off_cut_locus(control[:, :-1], control[:, 1:], "consecutive control points")
         levels, tapes = de_casteljau(self.base, gather_control(control, self._segment), self._u)
         points = levels[-1][0]
         samples = points[: self.samples]
@@ -392,18 +382,72 @@ class FittingProblem:
             )
         return control, (levels, tapes), points, mid, residual, data_log, acc, data_term
 
+    def _check_off_cut_locus(self, a, b, what: str) -> None:
+        # At the cut locus the logarithms jump and the cost is not smooth; a solver that
+        # reaches it stalls with a large gradient.  Points within CUT_LOCUS_MARGIN of it
+        # count as outside the domain (a line search backtracks from them).
+        margin = float(np.min(self.base.cut_locus_margin(a, b), initial=np.inf))
+        if margin < CUT_LOCUS_MARGIN:
+            raise ValueError(
+                f"{what} are within {max(margin, 0.0):.3g} of each other's cut locus, where "
+                "the cost is not smooth"
+            )
+
+    # Public entry points check x (shape, on the manifold); the solvers, whose points
+    # are on the manifold by construction, call the unchecked ones (``_..._unchecked``).
+
+    def _check_x(self, x: ArrayLike) -> Array:
+        return check_free_points(self.manifold, x, "x")
+
     def parts(self, x: ArrayLike) -> tuple[float, float]:
         """``(A, data_term)`` at the free points ``x``."""
+        return self._parts_unchecked(self._check_x(x))
+
+    def _parts_unchecked(self, x: ArrayLike) -> tuple[float, float]:
         out = self._forward(np.asarray(x, dtype=float))
         return out[6], out[7]
 
+    def cost_noise(self, cost: float) -> float:
+        r"""Absolute rounding noise of a computed cost value ``cost`` (for the solvers).
+
+        Every squared distance :math:`d^2` in :math:`F` comes from points stored to an
+        absolute precision :math:`\delta \approx 64\varepsilon\max|d_i|` (ambient
+        coordinates), so it carries an error of about :math:`2d\delta + \delta^2`.
+        Summed with Cauchy–Schwarz over the :math:`N-2` acceleration terms (weight
+        :math:`1/\Delta s^3`) and the data terms (weight :math:`\lambda w_i/2`), with
+        both parts bounded by ``cost``:
+
+        .. math:: 2\delta\sqrt{N F/\Delta s^3} + N\delta^2/\Delta s^3
+                  + \lambda\delta\sqrt{2F\textstyle\sum w_i/\lambda}
+                  + \tfrac\lambda2\delta^2\textstyle\sum w_i .
+
+        It scales like the cost under a change of the unit of time (with λ scaled to
+        match), and it is what tells a cost that is zero up to rounding (identical data)
+        from one that can still decrease.
+        """
+        f = max(float(cost), 0.0)
+        delta = 64.0 * np.finfo(float).eps * self._point_scale
+        n, step3 = self.samples, self.sample_step**3
+        noise = 2.0 * delta * np.sqrt(n * f / step3) + n * delta**2 / step3
+        if not self.interpolation and self.lam > 0:
+            total = float(np.sum(self.weights))
+            noise += self.lam * delta * np.sqrt(2.0 * f * total / self.lam)
+            noise += 0.5 * self.lam * total * delta**2
+        return float(noise)
+
     def cost(self, x: ArrayLike) -> float:
         """The objective :math:`F = A + \\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2`."""
-        acc, data_term = self.parts(x)
+        return self._cost_unchecked(self._check_x(x))
+
+    def _cost_unchecked(self, x: ArrayLike) -> float:
+        acc, data_term = self._parts_unchecked(x)
         return acc + data_term
 
     def cost_and_gradient(self, x: ArrayLike) -> tuple[float, Array]:
         """Cost and Riemannian gradient (one tangent vector per free point), in one pass."""
+        return self._cost_and_gradient_unchecked(self._check_x(x))
+
+    def _cost_and_gradient_unchecked(self, x: ArrayLike) -> tuple[float, Array]:
         x = np.asarray(x, dtype=float)
         control, (levels, tapes), points, mid, residual, data_log, acc, data_term = self._forward(x)
         M = self.base
@@ -421,13 +465,19 @@ class FittingProblem:
                 (self.layout.n_segments, *grad_tree.shape[0:1], *grad_tree.shape[2:])
             )
             grad = self.layout.adjoint(M, control, grad_control)
+            # Sums of many large cotangents leave rounding normal to the manifold (in the
+            # ambient coordinates); the Riemannian gradient is the tangent part.
+            grad = self.manifold.to_tangent(x, grad)
         if not np.all(np.isfinite(grad)):
             raise ValueError("numerical breakdown evaluating the gradient (not finite)")
         return acc + data_term, grad
 
     def gradient(self, x: ArrayLike) -> Array:
         """Riemannian gradient of :meth:`cost`, shaped like ``x``."""
-        return self.cost_and_gradient(x)[1]
+        return self._cost_and_gradient_unchecked(self._check_x(x))[1]
+
+    def _gradient_unchecked(self, x: ArrayLike) -> Array:
+        return self._cost_and_gradient_unchecked(x)[1]
 
     def __repr__(self) -> str:
         return (
@@ -435,6 +485,9 @@ class FittingProblem:
             f"segments={self.layout.n_segments}, samples={self.samples})"
         )
 
+
+#: Distance (radians) to the cut locus below which the objective is not evaluated.
+CUT_LOCUS_MARGIN = 1e-3
 
 #: Adjacent segments whose lengths differ by more than this factor trigger a warning.
 MAX_STEP_RATIO = 20.0
@@ -451,19 +504,24 @@ def default_segments(m: int) -> int:
     return int(min(100, np.ceil(m / 10)))
 
 
-def _knots(t: Array, knots: ArrayLike | None, segments: int | None) -> Array:
-    """The knots from explicit ``knots``, a number of ``segments``, or the default rule."""
+def _knots(t: Array, knots: ArrayLike | None, segments: int | None) -> tuple[float, Array]:
+    """``(origin, knots - origin)`` from explicit ``knots``, ``segments`` or the default rule.
+
+    The origin is the first knot (``t[0]`` unless ``knots`` are given); the knots are
+    returned relative to it, equally spaced ones computed in relative time.
+    """
     if knots is not None and segments is not None:
         raise ValueError("give either knots or segments, not both")
     if knots is not None:
-        return validate_knots(knots)
+        knots = check_times(knots, "knots")
+        return float(knots[0]), knots - knots[0]
+    origin = float(t[0])
     if segments is None:
         if len(t) <= MAX_KNOTS_AT_DATA:
-            return t.copy()
+            return origin, t - origin
         segments = default_segments(len(t))
-    if int(segments) != segments or segments < 1:
-        raise ValueError(f"segments must be a positive integer, got {segments}")
-    return np.linspace(t[0], t[-1], int(segments) + 1)
+    segments = check_count("segments", segments, 1)
+    return origin, np.linspace(0.0, t[-1] - origin, segments + 1)
 
 
 def _piecewise_geodesic(manifold: Manifold, t: Array, data: Array, times: Array) -> Array:
@@ -471,3 +529,35 @@ def _piecewise_geodesic(manifold: Manifold, t: Array, data: Array, times: Array)
     index = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
     u = np.clip((times - t[index]) / (t[index + 1] - t[index]), 0.0, 1.0)
     return manifold.geodesic(data[index], data[index + 1], u)
+
+
+def _quadratic_chain_start(manifold: Manifold, p: Array, h: Array, velocity: Array) -> Array:
+    r"""The free inner point :math:`b^0_1` of a C¹ quadratic curve whose chain stays tame.
+
+    For degree 2 the C¹ condition fixes every later inner point from the first one:
+    in the flat model, with :math:`q_i = (b^i_1 - p_i)/h_i` (half the velocity at
+    :math:`p_i`), :math:`q_i = (p_i - p_{i-1})/h_{i-1} - q_{i-1}`, so
+    :math:`q_i = a_i + (-1)^i q_0` with :math:`a_0 = 0`.  A poor :math:`q_0` makes the
+    velocities oscillate with growing amplitude along the curve (and, with uneven
+    steps on a negatively curved manifold, sends control points far out, where the
+    cost is ill-conditioned).  The least-squares choice against the central-difference
+    velocities :math:`v_i`, :math:`q_0 = \operatorname{mean}_i (-1)^i (v_i/2 - a_i)`,
+    computed in the tangent space at :math:`p_0`, keeps them near the data's.
+    Falls back to the midpoint of the first segment where a logarithm is undefined.
+    """
+    M = manifold
+    try:
+        at_start = M.log(np.broadcast_to(p[0], p.shape), p)  # p_i in T_{p_0}
+        v = M.transport(p, np.broadcast_to(p[0], p.shape), velocity)
+    except ValueError:
+        return M.geodesic(p[0], p[1], 0.5)
+    n = len(h)
+    a = np.zeros((n, *M.point_shape))
+    for i in range(1, n):
+        a[i] = (at_start[i] - at_start[i - 1]) / h[i - 1] - a[i - 1]
+    sign = M.expand((-1.0) ** np.arange(n))
+    q0 = np.mean(sign * (0.5 * v[:n] - a), axis=0)
+    q0 = M.to_tangent(p[0], q0)
+    if not np.all(np.isfinite(q0)):
+        return M.geodesic(p[0], p[1], 0.5)
+    return M.exp(p[0], h[0] * q0)

@@ -61,6 +61,9 @@ _APPROXIMATE_WOLFE = 1e-10
 # predicted relative decrease below which a failed line search counts as converged
 # (the cost is at its rounding floor; see ``minimize``)
 FLOOR_TOLERANCE = 1e-9
+# gradient, relative to the start's, below which a step that changes nothing is convergence
+# (above it, a kink of the cost or an inaccurate gradient: "stalled, not converged")
+STATIONARY_FRACTION = 1e-3
 # line-search evaluations allowed when the predicted decrease is already at that floor
 _FLOOR_EVALUATIONS = 4
 
@@ -176,7 +179,13 @@ class _Evaluator:
                 raise TypeError(f"minimize: the problem has no attribute {name!r}")
         self.problem = problem
         self.manifold: Manifold = problem.manifold
-        self._both = getattr(problem, "cost_and_gradient", None)
+        # A problem may offer unchecked evaluations for the solver's own points (on the
+        # manifold by construction), beside public ones that check their input.
+        self._cost = getattr(problem, "_cost_unchecked", problem.cost)
+        self._gradient = getattr(problem, "_gradient_unchecked", problem.gradient)
+        self._both = getattr(problem, "_cost_and_gradient_unchecked", None) or getattr(
+            problem, "cost_and_gradient", None
+        )
         self.cost_evaluations = 0
         self.gradient_evaluations = 0
         self.last_error = ""
@@ -187,7 +196,7 @@ class _Evaluator:
         if self._both is not None:
             f, g = self._both(x)
         else:
-            f, g = self.problem.cost(x), self.problem.gradient(x)
+            f, g = self._cost(x), self._gradient(x)
         return float(f), np.asarray(g, dtype=float)
 
     def trial_point(self, x: Array, v: Array) -> Array:
@@ -201,7 +210,7 @@ class _Evaluator:
         if not np.all(np.isfinite(x)):
             return math.inf
         try:
-            f = float(self.problem.cost(x))
+            f = float(self._cost(x))
         except ValueError as err:
             self.last_error = str(err)
             return math.inf
@@ -210,7 +219,7 @@ class _Evaluator:
     def trial_gradient(self, x: Array) -> Array | None:
         self.gradient_evaluations += 1
         try:
-            g = np.asarray(self.problem.gradient(x), dtype=float)
+            g = np.asarray(self._gradient(x), dtype=float)
         except ValueError as err:
             self.last_error = str(err)
             return None
@@ -818,7 +827,9 @@ def minimize(
         (linear convergence: an ill-conditioned fit can need tens of thousands of
         Armijo steps to reach the default tolerances).
     gradient_tolerance : float
-        Stop when :math:`\|\operatorname{grad}F(x_k)\| \le` this (absolute). Default 1e-9.
+        Stop when :math:`\|\operatorname{grad}F(x_k)\| \le` this times
+        :math:`\|\operatorname{grad}F(x_0)\|` (relative to the start, so that the test
+        does not depend on the units of the cost).  Default 1e-9.
     cost_change_tolerance : float
         Stop when :math:`|F(x_k) - F(x_{k+1})| \le` this :math:`\cdot\max(|F(x_k)|, \text{tiny})`.
         Default 1e-15 (a few units of rounding: the cost no longer changes).
@@ -841,7 +852,15 @@ def minimize(
     -------
     SolverResult
         ``converged`` is ``True`` when one of the three tolerances stopped the
-        solver.  A line search that finds no decrease at all stops the solver: for a
+        solver.  A cost change or step length below its tolerance counts only where
+        the step promised little (a first-order decrease at the rounding floor) or the
+        gradient has fallen to ``STATIONARY_FRACTION`` (1e-3) of the start's;
+        otherwise the stop is reported as ``"stalled, not converged: ..."`` (a kink of
+        the cost, e.g. at a cut locus, or an inaccurate gradient).  A problem may define
+        ``cost_noise(f)``, the absolute rounding noise of a cost value ``f``, which raises
+        the floor below; such a cost is taken to be non-negative, and a start whose cost
+        is below its noise (zero up to rounding: a sum of squares at its minimum)
+        returns at iteration 0.  A line search that finds no decrease at all stops the solver: for a
         wrong gradient (reason ``"line search failed ..."``), or -- the usual case --
         at the rounding floor of the cost, where cost differences are
         rounding noise although the gradient is still above ``gradient_tolerance``.
@@ -850,8 +869,9 @@ def minimize(
         step (maximised over the directions tried; for L-BFGS this is the
         quasi-Newton decrement, about :math:`2(F - F_*)`) of at most
         :math:`\max(\text{cost\_change\_tolerance}, 10^{-9})\,|F(x)|`
-        (``FLOOR_TOLERANCE``), or by a last accepted step that decreased the cost by
-        at most that much (superlinear convergence stalled at the floor, where the
+        (``FLOOR_TOLERANCE``) or ``cost_noise(f)`` if larger, or by a last accepted step
+        that decreased the cost by at most that much with a gradient fallen as above
+        (superlinear convergence stalled at the floor, where the
         quasi-Newton model no longer predicts the noise-dominated cost); the reason
         then reads ``"converged to the rounding floor of the cost ..."``.  Costs built from second
         differences of many samples (the paper's N = 1601) carry rounding noise of
@@ -869,8 +889,8 @@ def minimize(
     best point visited among the iterates.
 
     The tolerance criteria are tested in the order gradient, cost change, step;
-    then the callback, ``max_iterations`` and ``max_time``.  A start that already
-    meets ``gradient_tolerance`` returns at iteration 0.
+    then the callback, ``max_iterations`` and ``max_time``.  A start whose gradient
+    is exactly zero returns at iteration 0.
 
     Precision: the cost is known to about :math:`\varepsilon|F|`, so near a minimiser
     with Hessian scale :math:`L` points are resolved to about
@@ -949,11 +969,39 @@ def minimize(
     if verbose:
         log(0)
 
+    # Every criterion is relative, so that none depends on the units of the cost (or, for
+    # a fitting problem, of time): the gradient against the start's, decreases against
+    # the cost or the problem's own estimate of its rounding noise (``cost_noise``).
+    gradient_threshold = gradient_tolerance * gnorm
+    near_stationary = STATIONARY_FRACTION * gnorm  # see the Returns section
+    cost_noise = getattr(problem, "cost_noise", None)
+
+    def rounding_floor(value: float) -> float:
+        floor = max(cost_change_tolerance, FLOOR_TOLERANCE) * abs(value)
+        if cost_noise is not None:
+            floor = max(floor, float(cost_noise(value)))
+        return max(floor, _TINY)
+
+    def gradient_reason() -> str:
+        return (
+            f"gradient norm {gnorm:.2g} ≤ {gradient_tolerance:.2g} × the start's "
+            f"({gradient_threshold / max(gradient_tolerance, _TINY):.2g})"
+        )
+
+    def not_stationary(what: str) -> str:
+        return (
+            f"stalled, not converged: {what}, but the gradient norm {gnorm:.2g} is still "
+            f"{gnorm / max(history['gradient_norm'][0], _TINY):.2g} of the start's -- a point "
+            "where the cost is not smooth, or an inaccurate gradient"
+        )
+
     k = 0
     converged = False
     reason = ""
-    if gnorm <= gradient_tolerance:
-        converged, reason = True, f"gradient norm {gnorm:.2g} ≤ {gradient_tolerance:.2g}"
+    if gnorm <= gradient_threshold:
+        converged, reason = True, gradient_reason()
+    elif cost_noise is not None and abs(f) <= float(cost_noise(f)):
+        converged, reason = True, f"the cost {f:.2g} is zero up to its rounding noise"
     elif callback is not None and callback(0, x, f, gnorm):
         reason = "callback"
     elif max_iterations == 0:
@@ -965,18 +1013,23 @@ def minimize(
         step = solver.step(x, f, g, gnorm)
         if step is None:
             scale = max(abs(f), _TINY)
+            floor = rounding_floor(f) / scale
             predicted = solver.predicted_decrease / scale
             costs = history["cost"]
             last = (costs[-2] - costs[-1]) / scale if len(costs) > 1 else math.inf
-            floor = max(cost_change_tolerance, FLOOR_TOLERANCE)
-            converged = gnorm <= gradient_tolerance or predicted <= floor or last <= floor
+            # a tiny last decrease means the floor only where the gradient is small too:
+            # at a kink the last steps also gain almost nothing
+            stalled = last <= floor and gnorm <= near_stationary
+            converged = predicted <= floor or stalled
             detail = f"gradient norm {gnorm:.2g}, predicted relative decrease {predicted:.2g}"
-            if predicted <= floor or last <= floor:
+            if converged:
                 which = "predicted" if predicted <= floor else f"last step's ({last:.2g})"
                 reason = (
                     "converged to the rounding floor of the cost: no step decreases it "
                     f"further ({detail}; {which} relative decrease ≤ {floor:.2g})"
                 )
+            elif last <= floor:
+                reason = not_stationary("no step decreases the cost any more")
             else:
                 reason = f"line search failed: no decrease of the cost found ({detail})"
             if ev.last_error:
@@ -994,14 +1047,19 @@ def minimize(
         gnorm = float(M.norm(x, g))
         record(k, step.alpha, length)
         change = abs(f_old - f)
-        if gnorm <= gradient_tolerance:
-            converged, reason = True, f"gradient norm {gnorm:.2g} ≤ {gradient_tolerance:.2g}"
+        # a step that changes nothing is convergence only where little was promised
+        smooth = solver.predicted_decrease <= rounding_floor(f_old) or gnorm <= near_stationary
+        if gnorm <= gradient_threshold:
+            converged, reason = True, gradient_reason()
         elif change <= cost_change_tolerance * max(abs(f_old), _TINY):
             relative = change / max(abs(f_old), _TINY)
-            converged = True
-            reason = f"relative cost change {relative:.2g} ≤ {cost_change_tolerance:.2g}"
+            converged = smooth
+            what = f"relative cost change {relative:.2g} ≤ {cost_change_tolerance:.2g}"
+            reason = what if smooth else not_stationary(what)
         elif length <= step_tolerance:
-            converged, reason = True, f"step length {length:.2g} ≤ {step_tolerance:.2g}"
+            converged = smooth
+            what = f"step length {length:.2g} ≤ {step_tolerance:.2g}"
+            reason = what if smooth else not_stationary(what)
         elif callback is not None and callback(k, x, f, gnorm):
             reason = "callback"
         elif k >= max_iterations:

@@ -165,14 +165,32 @@ class Manifold(ABC):
         """Parallel transport of ``w`` from :math:`T_x` to :math:`T_y` along the geodesic."""
         return self.transport_direction(x, self.log(x, y), w)
 
-    def vector_transport(self, x: ArrayLike, y: ArrayLike, v: ArrayLike) -> Array:
-        """A cheap vector transport from :math:`T_x` to :math:`T_y`, defined for any two points.
+    def vector_transport(
+        self, x: ArrayLike, y: ArrayLike, v: ArrayLike, *, ambient: bool = False
+    ) -> Array:
+        r"""A cheap vector transport from :math:`T_x` to :math:`T_y`, defined for any two points.
 
         Default: projection, ``to_tangent(y, v)`` (Absil, Mahony & Sepulchre 2008, §8.1.3).
         For approximations between possibly far-apart points (preconditioners), where
         parallel transport along the shortest geodesic may be undefined.
+
+        Every vector transport here is ``to_tangent(y, A v)`` for a linear map ``A`` of the
+        ambient space; ``ambient=True`` returns ``A v`` alone (by default ``A`` is the
+        identity).  ``A`` is invertible, :math:`A_{y\to x} = A_{x\to y}^{-1}`, so a chain of
+        them composes like moving one frame along the chain: the preconditioner carries
+        vectors from neighbour to neighbour that way and projects once at the end.
         """
-        return self.to_tangent(y, v)
+        return np.asarray(v, dtype=float) if ambient else self.to_tangent(y, v)
+
+    def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
+        """How far ``y`` is from the cut locus of ``x`` (0 on it), one value per pair.
+
+        At the cut locus the shortest geodesic stops being unique: ``log`` jumps and
+        every cost built on it is not smooth there; the fitting objective keeps its
+        control points away.  Default: ``inf`` (no cut locus, e.g. Hadamard manifolds).
+        """
+        shape = np.broadcast_shapes(self.batch_shape(x), self.batch_shape(y))
+        return np.full(shape, np.inf)
 
     def zero_vector(self, x: ArrayLike) -> Array:
         """The zero tangent vector at ``x``."""
@@ -210,6 +228,54 @@ class Manifold(ABC):
         w_x = self.jacobi_scale(x, v, w_at_x, 1.0 - t)
         w_y = self.jacobi_scale(y, velocity_y, w_at_y, t)
         return w_x, w_y
+
+    def differential_geodesic(
+        self,
+        x: ArrayLike,
+        y: ArrayLike,
+        t: ArrayLike,
+        xi: ArrayLike | None = None,
+        eta: ArrayLike | None = None,
+        rate: ArrayLike | None = None,
+    ) -> Array:
+        r"""Forward differential of :math:`g(t; x, y)`: the transpose of :meth:`adjoint_geodesic`.
+
+        Returns :math:`D_x g(t)[\xi] + D_y g(t)[\eta] + r\,\partial_t g(t)`, a tangent
+        vector at :math:`p = g(t; x, y)` (at the representative :meth:`geodesic` returns);
+        ``xi`` is tangent at ``x``, ``eta`` at ``y``, ``rate`` a per-point scalar ``r``,
+        and any of them may be omitted (zero).
+
+        The adjoint is :math:`(D_x g)^* = S_x(1-t)\,P_{p\to x}` and
+        :math:`(D_y g)^* = S_y(t)\,P_{p\to y}`, with :math:`P` parallel transport along
+        the geodesic and :math:`S(s)` the (self-adjoint) Jacobi weights in the curvature
+        eigenbasis (:meth:`jacobi_scale`).  Transposing, since transport is an isometry,
+        :math:`D_x g[\xi] = P_{x\to p}\,S_x(1-t)\,\xi` and
+        :math:`D_y g[\eta] = P_{y\to p}\,S_y(t)\,\eta`: the Jacobi fields along
+        :math:`g` with :math:`J(0) = \xi, J(1) = 0`, resp. :math:`J(0) = 0, J(1) = \eta`.  On
+        a symmetric space the curvature eigenbasis is parallel along the geodesic, so
+        :math:`S_y(t) = P_{x\to y} S_x(t) P_{y\to x}` and everything is assembled at ``x``
+        with a single transport at the end,
+
+        .. math::
+
+            P_{x\to p}\bigl(S_x(1-t)\,\xi + S_x(t)\,P_{y\to x}\eta + r\,v\bigr),
+            \qquad v = \log_x y,
+
+        where the last term is the velocity :math:`\partial_t g(t) = P_{x\to p}\,v`.  Valid
+        for every real ``t`` (extrapolation included).
+        """
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        t = np.asarray(t, dtype=float)
+        v = self.log(x, y)
+        at_x = np.zeros(v.shape)
+        if xi is not None:
+            at_x = at_x + self.jacobi_scale(x, v, xi, 1.0 - t)
+        if eta is not None:
+            at_x = at_x + self.jacobi_scale(x, v, self.transport(y, x, eta), t)
+        if rate is not None:
+            at_x = at_x + self.expand(rate) * v
+        return self.transport_direction(x, self.expand(t) * v, at_x)
 
     # -- shared input checks -----------------------------------------------------
 

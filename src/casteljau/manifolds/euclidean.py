@@ -17,9 +17,14 @@ class Euclidean(Manifold):
     """
 
     def __init__(self, n: int = 3, *, shape: tuple[int, ...] | None = None):
-        shape = (int(n),) if shape is None else tuple(int(s) for s in shape)
-        if any(s < 1 for s in shape):
-            raise ValueError(f"Euclidean: dimensions must be positive, got {shape}")
+        from ..validation import check_count
+
+        if shape is None:
+            shape = (check_count("Euclidean: n", n, 1),)
+        else:
+            if isinstance(shape, (str, bytes)) or not hasattr(shape, "__iter__"):
+                raise TypeError(f"Euclidean: shape must be a tuple of integers, got {shape!r}")
+            shape = tuple(check_count("Euclidean: each entry of shape", s, 1) for s in shape)
         self.point_shape = shape
         self.dim = int(np.prod(shape))
 

@@ -96,9 +96,11 @@ class Grassmann(Manifold):
     """
 
     def __init__(self, n: int, k: int):
-        n, k = int(n), int(k)
-        if not 0 < k < n:
-            raise ValueError(f"Grassmann: need 0 < k < n, got n = {n}, k = {k}")
+        from ..validation import check_count
+
+        n, k = check_count("Grassmann: n", n, 2), check_count("Grassmann: k", k, 1)
+        if not k < n:
+            raise ValueError(f"Grassmann: need 1 ≤ k < n, got n = {n}, k = {k}")
         self.n = n
         self.k = k
         self.point_shape = (n, k)
@@ -147,6 +149,16 @@ class Grassmann(Manifold):
         theta = np.arctan2(sines, cosines)
         return np.sqrt(np.sum(theta * theta, axis=-1))
 
+    def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
+        """``π/2`` minus the largest principal angle (a principal angle of π/2 is the cut
+        locus: :math:`X^\\top Y` is singular there)."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        m = _t(x) @ y
+        smallest_cosine = np.linalg.svd(m, compute_uv=False)[..., -1]
+        largest_sine = np.linalg.svd(y - x @ m, compute_uv=False)[..., 0]
+        return np.pi / 2 - np.arctan2(largest_sine, smallest_cosine)
+
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         return np.sum(np.asarray(u) * v, axis=(-2, -1))
 
@@ -162,15 +174,19 @@ class Grassmann(Manifold):
         y_to = np.asarray(y_to, dtype=float)
         return self.to_tangent(y_to, w @ (_t(y_from) @ y_to))
 
-    def vector_transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
-        """Projection after aligning the representatives: ``to_tangent(y, w Q)``.
+    def vector_transport(
+        self, x: ArrayLike, y: ArrayLike, w: ArrayLike, *, ambient: bool = False
+    ) -> Array:
+        r"""Projection after aligning the representatives: ``to_tangent(y, w Q)``.
 
         ``Q`` is the orthogonal polar factor of :math:`x^\top y`, the rotation of the
         basis ``x`` that best matches ``y``; without it a lift at ``x`` would be read in
-        the wrong basis of its subspace.
+        the wrong basis of its subspace.  ``ambient=True``: ``w Q`` alone, unprojected
+        (:math:`Q_{y\to x} = Q_{x\to y}^\top`, so these compose consistently along a chain).
         """
         u, _, vt = _svd(_t(np.asarray(x, dtype=float)) @ np.asarray(y, dtype=float))
-        return self.to_tangent(y, np.asarray(w, dtype=float) @ (u @ vt))
+        aligned = np.asarray(w, dtype=float) @ (u @ vt)
+        return aligned if ambient else self.to_tangent(y, aligned)
 
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
         """Parallel transport to the lift at the given representative ``y``."""

@@ -52,9 +52,9 @@ class Hyperbolic(Manifold):
     """
 
     def __init__(self, n: int = 2):
-        if int(n) < 1:
-            raise ValueError(f"Hyperbolic: dimension must be at least 1, got {n}")
-        self.n = int(n)
+        from ..validation import check_count
+
+        self.n = check_count("Hyperbolic: n", n, 1)
         self.point_shape = (self.n + 1,)
         self.dim = self.n
 
@@ -133,11 +133,14 @@ class Hyperbolic(Manifold):
         far = np.arccosh(np.maximum(-_minkowski(x, y), 1.0))
         return np.where(near < 1.0, near, far)
 
-    def vector_transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+    def vector_transport(
+        self, x: ArrayLike, y: ArrayLike, w: ArrayLike, *, ambient: bool = False
+    ) -> Array:
         r"""Parallel transport: defined for any two points (no cut locus), and isometric.
 
         The projection would not do: the Minkowski projection onto a far-away tangent
-        space stretches vectors by about :math:`\cosh d(x, y)`.
+        space stretches vectors by about :math:`\cosh d(x, y)`.  It maps :math:`T_x` onto
+        :math:`T_y` already: ``ambient`` changes nothing.
         """
         return self.transport(x, y, w)
 

@@ -19,15 +19,18 @@ class Power(Manifold):
     """
 
     def __init__(self, base: Manifold, k: int):
-        if int(k) < 1:
-            raise ValueError(f"Power: need at least one factor, got {k}")
-        self.base = base
-        self.k = int(k)
+        from ..validation import check_count, check_manifold
+
+        self.base = check_manifold(base, "Power: base")
+        self.k = check_count("Power: k", k, 1)
         self.point_shape = (self.k, *base.point_shape)
         self.dim = self.k * base.dim
 
     def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
         return self.base.exp(x, v)
+
+    def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
+        return np.min(self.base.cut_locus_margin(x, y), axis=-1)
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         return self.base.log(x, y)
@@ -67,8 +70,10 @@ class Power(Manifold):
     def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
         return self.base.to_tangent(x, v)
 
-    def vector_transport(self, x: ArrayLike, y: ArrayLike, v: ArrayLike) -> Array:
-        return self.base.vector_transport(x, y, v)
+    def vector_transport(
+        self, x: ArrayLike, y: ArrayLike, v: ArrayLike, *, ambient: bool = False
+    ) -> Array:
+        return self.base.vector_transport(x, y, v, ambient=ambient)
 
     def random_point(self, rng: np.random.Generator, size=()) -> Array:
         size = (size,) if np.isscalar(size) else tuple(size)

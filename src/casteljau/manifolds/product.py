@@ -27,9 +27,10 @@ class Product(Manifold):
     def __init__(self, *factors: Manifold):
         if not factors:
             raise ValueError("Product: need at least one factor")
-        for f in factors:
-            if not isinstance(f, Manifold):
-                raise TypeError(f"Product: factors must be manifolds, got {f!r}")
+        from ..validation import check_manifold
+
+        for i, f in enumerate(factors):
+            check_manifold(f, f"Product: factor {i}")
         self.factors: tuple[Manifold, ...] = tuple(factors)
         sizes = [int(np.prod(f.point_shape)) for f in self.factors]
         self._bounds = list(zip(np.cumsum([0, *sizes[:-1]]), np.cumsum(sizes), strict=True))
@@ -81,6 +82,11 @@ class Product(Manifold):
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         return self._map("log", x, y)
 
+    def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
+        """The smallest of the factors' margins (a pair is cut where any factor is)."""
+        parts = zip(self.factors, self.split(x), self.split(y), strict=True)
+        return np.min([f.cut_locus_margin(a, b) for f, a, b in parts], axis=0)
+
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         parts = zip(self.factors, self.split(x), self.split(u), self.split(v), strict=True)
         return sum(f.inner(xi, ui, vi) for f, xi, ui, vi in parts)
@@ -130,8 +136,13 @@ class Product(Manifold):
     def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
         return self._map("to_tangent", x, v)
 
-    def vector_transport(self, x: ArrayLike, y: ArrayLike, v: ArrayLike) -> Array:
-        return self._map("vector_transport", x, y, v)
+    def vector_transport(
+        self, x: ArrayLike, y: ArrayLike, v: ArrayLike, *, ambient: bool = False
+    ) -> Array:
+        parts = zip(self.factors, self.split(x), self.split(y), self.split(v), strict=True)
+        return self.join(
+            [f.vector_transport(xi, yi, vi, ambient=ambient) for f, xi, yi, vi in parts]
+        )
 
     def random_point(self, rng: np.random.Generator, size=()) -> Array:
         return self.join([f.random_point(rng, size) for f in self.factors])

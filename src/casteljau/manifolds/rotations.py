@@ -194,10 +194,9 @@ class Rotations(Manifold):
     """
 
     def __init__(self, n: int = 3):
-        n = int(n)
-        if n < 2:
-            raise ValueError(f"Rotations: n must be at least 2, got {n}")
-        self.n = n
+        from ..validation import check_count
+
+        self.n = n = check_count("Rotations: n", n, 2)
         self.point_shape = (n, n)
         self.dim = n * (n - 1) // 2
 
@@ -211,6 +210,14 @@ class Rotations(Manifold):
         x = np.asarray(x, dtype=float)
         q = np.swapaxes(x, -1, -2) @ np.asarray(y, dtype=float)
         return _logm_rotation3(q) if self.n == 3 else _logm_rotation(q)
+
+    def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
+        """``π`` minus the largest rotation angle of :math:`x^\\top y` (a rotation by π in
+        some plane is the cut locus): the spectral norm of the skew logarithm."""
+        if self.n == 3:  # the distance is the rotation angle
+            return np.pi - self.dist(x, y)
+        angles = np.linalg.svd(self.log(x, y), compute_uv=False)
+        return np.pi - angles[..., 0]
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         return 0.5 * np.sum(np.asarray(u) * v, axis=(-2, -1))

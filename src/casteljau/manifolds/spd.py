@@ -94,9 +94,9 @@ class SPD(Manifold):
     """
 
     def __init__(self, n: int = 3):
-        if int(n) < 1:
-            raise ValueError(f"SPD: size must be at least 1, got {n}")
-        self.n = int(n)
+        from ..validation import check_count
+
+        self.n = check_count("SPD: n", n, 1)
         self.point_shape = (self.n, self.n)
         self.dim = self.n * (self.n + 1) // 2
 
@@ -123,11 +123,14 @@ class SPD(Manifold):
         b = inverse @ np.asarray(v, dtype=float) @ _t(inverse)
         return np.sum(a * b, axis=(-2, -1))
 
-    def vector_transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+    def vector_transport(
+        self, x: ArrayLike, y: ArrayLike, w: ArrayLike, *, ambient: bool = False
+    ) -> Array:
         """Parallel transport: defined for any two points (no cut locus), and isometric.
 
         The projection (the identity on symmetric matrices) ignores that the metric
-        rescales with the base point.
+        rescales with the base point.  It maps :math:`T_x` onto :math:`T_y` already:
+        ``ambient`` changes nothing.
         """
         return self.transport(x, y, w)
 
@@ -208,8 +211,22 @@ class SPD(Manifold):
                 f"{self!r}: points must be symmetric (largest relative asymmetry "
                 f"{np.max(asym):.3g})"
             )
-        if np.any(np.linalg.eigvalsh(_sym(x))[..., 0] <= 0):
+        eigenvalues = np.linalg.eigvalsh(_sym(x))
+        low, high = eigenvalues[..., 0], eigenvalues[..., -1]
+        if np.any(low <= 0):
             raise ValueError(f"{self!r}: points must be positive definite")
+        # Beyond these the geometry (Cholesky, log, 1/λ, products of points) is not
+        # representable in floating point, and the smallest eigenvalue of a matrix is
+        # known only to ~1e-16 of the largest.
+        smallest, largest, condition = 1e-150, 1e150, 1e15
+        bad = (low < smallest) | (high > largest) | (high > condition * low)
+        if np.any(bad):
+            i = np.unravel_index(np.argmax(bad), bad.shape)
+            raise ValueError(
+                f"{self!r}: points must have eigenvalues in [{smallest:g}, {largest:g}] and "
+                f"condition number at most {condition:g}; a point has eigenvalues from "
+                f"{low[i]:.3g} to {high[i]:.3g}"
+            )
         return x
 
     def project(self, x: ArrayLike) -> Array:

@@ -26,7 +26,9 @@ class SpecialEuclidean(Product):
     """
 
     def __init__(self, n: int = 3):
-        n = int(n)
+        from ..validation import check_count
+
+        n = check_count("SpecialEuclidean: n", n, 2)
         super().__init__(Rotations(n), Euclidean(n))
         self.n = n
 

@@ -35,9 +35,9 @@ class Sphere(Manifold):
     """
 
     def __init__(self, n: int = 2):
-        if int(n) < 1:
-            raise ValueError(f"Sphere: dimension must be at least 1, got {n}")
-        self.n = int(n)
+        from ..validation import check_count
+
+        self.n = check_count("Sphere: n", n, 1)
         self.point_shape = (self.n + 1,)
         self.dim = self.n
 
@@ -94,6 +94,10 @@ class Sphere(Manifold):
         c = _dot(x, y)
         u = y - c[..., None] * x
         return np.arctan2(np.sqrt(_dot(u, u)), c)
+
+    def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
+        """``π - d(x, y)``: the cut locus of ``x`` is its antipode."""
+        return np.pi - self.dist(x, y)
 
     def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
         # Along the great circle only the component of w along v rotates:

@@ -1,0 +1,105 @@
+"""Typhoon Goni (August 2015): a smooth track through a best track, on the sphere S².
+
+The RSMC Tokyo best track of typhoon Goni, 69 positions, as bundled with the
+package (``casteljau/data/typhoon_goni_2015.csv``).  In that file the times are
+rescaled to [0, 1] and the angles are in radians; the column named ``latitude`` is
+the colatitude (the angle from the north pole).  Read that way the storm starts near
+12°N 151°E, runs west to about 19°N 122°E and recurves north to 44°N 132°E.
+
+The positions become unit vectors with ``lonlat_to_sphere(..., colatitude=True)``,
+a C¹ cubic Bézier curve is fitted on S², and the fit is given back as longitudes
+and latitudes in degrees, with its speed (km per unit of the rescaled time, on an
+Earth of radius 6371 km).
+
+Run: ``python examples/sphere_typhoon_goni.py [--out out/sphere_typhoon_goni.png]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from importlib import resources
+
+import numpy as np
+
+import casteljau
+from casteljau import FittingProblem, Sphere
+
+EARTH_KM = 6371.0
+OPTIONS = dict(lam=1e5, segments=20, samples=801)
+
+
+def load_goni() -> tuple[np.ndarray, np.ndarray]:
+    """Times (rescaled to [0, 1]) and unit vectors of the Goni best track."""
+    path = resources.files("casteljau") / "data" / "typhoon_goni_2015.csv"
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    t = np.array([float(r["time"]) for r in rows])
+    colat = np.array([float(r["latitude"]) for r in rows])
+    lon = np.array([float(r["longitude"]) for r in rows])
+    return t, casteljau.lonlat_to_sphere(lon, colat, degrees=False, colatitude=True)
+
+
+def main(verbose: bool = True, out: str | None = None) -> dict:
+    t, data = load_goni()
+    S2 = Sphere(2)
+    problem = FittingProblem(S2, data, t, **OPTIONS)
+    initial = problem.cost(problem.initial_point())
+    result = casteljau.fit(S2, data, t, **OPTIONS)
+
+    residual_km = S2.dist(result.curve(t), data) * EARTH_KM
+    s = np.linspace(t[0], t[-1], 400)
+    lon, lat = casteljau.sphere_to_lonlat(result.curve(s))
+    speed = result.curve.speed(s) * EARTH_KM
+    length_km = result.curve.arc_length() * EARTH_KM
+    if verbose:
+        dlon, dlat = casteljau.sphere_to_lonlat(data)
+        print(f"typhoon Goni: {len(t)} positions, {OPTIONS}")
+        print(f"  start {dlat[0]:.1f}°N {dlon[0]:.1f}°E, end {dlat[-1]:.1f}°N {dlon[-1]:.1f}°E")
+        print(f"  westernmost point of the fit {lon.min():.1f}°E at {lat[np.argmin(lon)]:.1f}°N")
+        print(f"  initial cost {initial:.6g}  ->  final cost {result.cost:.6g}")
+        print(f"  iterations {result.iterations}, stopped: {result.reason}")
+        print(
+            f"  distance of the fit to the positions: RMS {np.sqrt(np.mean(residual_km**2)):.1f}"
+            f" km, largest {residual_km.max():.1f} km"
+        )
+        print(f"  length of the track {length_km:.0f} km, top speed {speed.max():.0f} km/unit")
+    if out is not None:
+        save_figure(result, out)
+        if verbose:
+            print(f"  picture: {out}")
+    return {
+        "initial_cost": initial,
+        "final_cost": result.cost,
+        "iterations": result.iterations,
+        "reason": result.reason,
+        "residual_km_rms": float(np.sqrt(np.mean(residual_km**2))),
+        "residual_km_max": float(residual_km.max()),
+        "result": result,
+    }
+
+
+def save_figure(result, out: str) -> None:
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from casteljau.plot import plot_lonlat, plot_sphere
+
+    fig = plt.figure(figsize=(10, 4.2))
+    plot_lonlat({"Goni 2015": result}, ax=fig.add_subplot(1, 2, 1))
+    ax = plot_sphere(result, ax=fig.add_subplot(1, 2, 2, projection="3d"), view=(35, 140))
+    ax.set_title("on S²: data, curve, control points")
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="out/sphere_typhoon_goni.png", help="PNG to write")
+    main(out=parser.parse_args().out)

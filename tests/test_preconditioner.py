@@ -1,0 +1,282 @@
+"""The flat-Hessian preconditioner: banded assembly, exactness on ℝⁿ, linear cost."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.special import comb
+
+from casteljau import Euclidean, FittingProblem, Grassmann, Sphere, fit
+from casteljau.preconditioner import FlatPreconditioner, uses_projection
+
+
+def dense_flat_hessian(problem: FittingProblem) -> np.ndarray:
+    """The flat Hessian the slow way: the layout applied to every unit vector, dense."""
+    layout, K = problem.layout, problem.degree
+    unit = np.eye(layout.n_free)[:, :, None]
+    zeros = np.zeros((layout.n_segments + 1, 1)) if problem.interpolation else None
+    line = Euclidean(1)
+    control = np.stack(
+        [layout.control_points(line, unit[k], zeros)[..., 0] for k in range(layout.n_free)],
+        axis=-1,
+    )
+    j = np.arange(K + 1)
+    u = problem._u[:, None]
+    bernstein = comb(K, j) * u**j * (1.0 - u) ** (K - j)
+    evaluation = np.einsum("sj,sjk->sk", bernstein, control[problem._segment])
+    samples = evaluation[: problem.samples]
+    second = 0.5 * (samples[:-2] + samples[2:]) - samples[1:-1]
+    hessian = 2.0 * second.T @ second / problem.sample_step**3
+    if not problem.interpolation:
+        at_data = evaluation[problem.samples :]
+        hessian += problem.lam * at_data.T @ (problem.weights[:, None] * at_data)
+    return hessian
+
+
+def dense_preconditioner(problem: FittingProblem, x: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """(Pg)_j = Σ_k (H + ρI)⁻¹_jk T_{k→j} g_k over all pairs (quadratic cost)."""
+    hessian = dense_flat_hessian(problem)
+    ridge = 1e-10 * np.trace(hessian) / len(hessian)
+    inverse = np.linalg.inv(hessian + ridge * np.eye(len(hessian)))
+    k, M = len(x), problem.base
+    pairs = (k, k, *x.shape[1:])
+    moved = M.vector_transport(
+        np.broadcast_to(x[None, :], pairs),
+        np.broadcast_to(x[:, None], pairs),
+        np.broadcast_to(g[None, :], pairs),
+    )
+    return np.sum(inverse.reshape(k, k, *(1,) * M.ndim) * moved, axis=1)
+
+
+def uneven_problem(manifold, degree, interpolation, n=5, seed=0, data=None):
+    rng = np.random.default_rng(seed)
+    knots = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 2.0, n))])
+    if interpolation:
+        t, lam = knots, np.inf
+    else:
+        t = np.sort(rng.uniform(knots[0], knots[-1], 3 * n + 2))
+        t[0], t[-1] = knots[0], knots[-1]
+        lam = 3.0
+    if data is None:
+        data = manifold.random_point(rng, len(t))
+    weights = None if interpolation else rng.uniform(0.5, 2.0, len(t))
+    samples = 3 * degree * n + 1
+    return FittingProblem(
+        manifold, data, t, lam=lam, degree=degree, samples=samples, knots=knots, weights=weights
+    )
+
+
+CASES = [(K, interp, n) for K in (2, 3, 4, 5) for interp in (False, True) for n in (1, 2, 6)]
+
+
+@pytest.mark.parametrize(("degree", "interpolation", "n"), CASES)
+def test_banded_hessian_is_the_dense_one(degree, interpolation, n):
+    problem = uneven_problem(Euclidean(3), degree, interpolation, n)
+    reference = dense_flat_hessian(problem)
+    hessian = problem.flat_hessian @ np.eye(problem.layout.n_free)
+    hessian = hessian.toarray() if hasattr(hessian, "toarray") else np.asarray(hessian)
+    np.testing.assert_allclose(hessian, reference, rtol=0, atol=1e-12 * np.max(np.abs(reference)))
+
+
+@pytest.mark.parametrize(("degree", "interpolation", "n"), CASES)
+def test_preconditioner_is_the_dense_one_with_projection(degree, interpolation, n):
+    S2 = Sphere(2)
+    problem = uneven_problem(S2, degree, interpolation, n, seed=1)
+    x = problem.initial_point()
+    g = problem.gradient(x)
+    reference = dense_preconditioner(problem, x, g)
+    scale = np.max(np.abs(reference))
+    np.testing.assert_allclose(problem.preconditioner(x, g), reference, rtol=0, atol=1e-7 * scale)
+
+
+@pytest.mark.parametrize("degree", [2, 3, 4])
+@pytest.mark.parametrize("interpolation", [False, True])
+def test_one_preconditioned_step_solves_the_euclidean_problem(degree, interpolation):
+    problem = uneven_problem(Euclidean(3), degree, interpolation, n=8, seed=2)
+    x = problem.initial_point()
+    step = x - problem.preconditioner(x, problem.gradient(x))
+    g0, g1 = problem.gradient(x), problem.gradient(step)
+    assert np.max(np.abs(g1)) < 1e-7 * np.max(np.abs(g0))
+
+
+def scrambled_subspace(n_points, rng, n=7, k=3):
+    """Bases of one and the same k-plane, each rotated by its own orthogonal k×k matrix."""
+    gr = Grassmann(n, k)
+    plane = gr.random_point(rng)
+    rotations = np.linalg.qr(rng.standard_normal((n_points, k, k)))[0]
+    return gr, plane @ rotations
+
+
+@pytest.mark.parametrize("degree", [2, 3])
+def test_chain_of_neighbour_transports_is_exact_on_one_subspace(degree):
+    """With every point on one subspace, the alignments compose exactly (Q_kj = R_kᵀ R_j),
+    so the neighbour chain must reproduce the sum over all pairs."""
+    rng = np.random.default_rng(3)
+    gr, data = scrambled_subspace(3 * 5 + 2, rng)  # the data count of uneven_problem
+    problem = uneven_problem(gr, degree, False, n=5, seed=3, data=data)
+    x = problem.initial_point()
+    assert not uses_projection(gr)
+    g = gr.random_tangent(x, rng)
+    reference = dense_preconditioner(problem, x, g)
+    result = problem.preconditioner(x, g)
+    np.testing.assert_allclose(result, reference, atol=1e-9 * np.max(np.abs(reference)))
+
+
+class CountingGrassmann(Grassmann):
+    """Counts the vectors moved by vector_transport."""
+
+    moved = 0
+
+    def vector_transport(self, x, y, w, *, ambient=False):
+        CountingGrassmann.moved += int(np.prod(self.batch_shape(w)))
+        return super().vector_transport(x, y, w, ambient=ambient)
+
+
+def _transports_per_application(segments: int) -> int:
+    rng = np.random.default_rng(4)
+    gr = CountingGrassmann(5, 2)
+    base = gr.random_point(rng)
+    v = gr.random_tangent(base, rng)
+    t = np.linspace(0.0, 1.0, segments + 1)
+    data = gr.exp(np.broadcast_to(base, (segments + 1, 5, 2)), t[:, None, None] * v)
+    problem = FittingProblem(gr, data, t, lam=10.0, samples=3 * segments + 1)
+    x = problem.initial_point()
+    g = gr.random_tangent(x, rng)
+    CountingGrassmann.moved = 0
+    problem.preconditioner(x, g)
+    return CountingGrassmann.moved
+
+
+def test_application_is_linear_in_the_segments():
+    """Count the transported vectors (not time): a sum over all pairs moves n_free² of them."""
+    small, large = _transports_per_application(50), _transports_per_application(200)
+    assert large < 4.5 * small
+    assert large < 20 * (2 * 200 + 2)  # a few per free point
+
+
+def test_factor_memory_and_bandwidth_do_not_grow_with_the_segments():
+    sizes = {}
+    for segments in (100, 1000):
+        t = np.linspace(0.0, 1.0, 4 * segments + 1)
+        data = np.stack([np.sin(5 * t), np.cos(3 * t), t], axis=-1)
+        problem = FittingProblem(Euclidean(3), data, t, segments=segments, samples=len(t))
+        flat = problem._flat
+        assert isinstance(flat, FlatPreconditioner)
+        sizes[segments] = (flat.bandwidth, flat.nbytes, problem.layout.n_free)
+    assert sizes[100][0] == sizes[1000][0]
+    assert sizes[1000][1] < 11 * sizes[100][1]
+
+
+def test_fit_on_euclidean_knots_at_the_data_is_one_step():
+    rng = np.random.default_rng(5)
+    t = np.cumsum(rng.uniform(0.5, 1.5, 300))
+    data = np.stack([np.sin(t / 20), np.cos(t / 30), t / 100], -1) + 0.01 * rng.standard_normal(
+        (300, 3)
+    )
+    result = fit(Euclidean(3), data, t, lam=10.0, knots=t, samples=4 * 299 + 1)
+    assert result.converged, result.reason
+    assert result.iterations <= 2
+
+
+def test_uses_projection_follows_products_and_overrides():
+    from casteljau import SPD, Product, Rotations, SpecialEuclidean
+
+    assert uses_projection(Sphere(2))
+    assert uses_projection(SpecialEuclidean(3))
+    assert uses_projection(Product(Rotations(3), Euclidean(2)))
+    assert not uses_projection(Product(Sphere(2), SPD(2)))
+    assert not uses_projection(Grassmann(4, 2))
+
+
+@pytest.mark.parametrize("tabulate", [True, False])
+def test_chain_sweeps_with_identity_transport_are_the_banded_solve(tabulate, monkeypatch):
+    """On ℝⁿ (identity ambient maps) the two sweeps along the chain are the banded solve,
+    with the maps tabulated as matrices or applied one step at a time."""
+    import casteljau.preconditioner as pre
+
+    monkeypatch.setattr(pre, "TABULATE", 16 if tabulate else 0)
+    problem = uneven_problem(Euclidean(3), 3, False, n=7, seed=6)
+    x = problem.initial_point()
+    g = np.random.default_rng(6).standard_normal(x.shape)
+    flat = problem._flat
+    np.testing.assert_allclose(
+        pre._chain_solve(Euclidean(3), x, flat.factor, g), flat.solve(g), atol=1e-12
+    )
+
+
+def test_tabulated_and_stepwise_transports_agree(monkeypatch):
+    import casteljau.preconditioner as pre
+    from casteljau import Hyperbolic
+
+    H2 = Hyperbolic(2)
+    problem = uneven_problem(H2, 3, False, n=4, seed=7)
+    x = problem.initial_point()
+    g = problem.gradient(x)
+    tabulated = problem.preconditioner(x, g)
+    monkeypatch.setattr(pre, "TABULATE", 0)
+    np.testing.assert_allclose(problem.preconditioner(x, g), tabulated, atol=1e-9)
+
+
+def _uneven_geodesic_data(manifold, seed, signs=False):
+    rng = np.random.default_rng(seed)
+    t = np.concatenate([[0.0], np.sort(rng.uniform(0.05, 0.95, 7)), [1.0]])
+    base = manifold.random_point(rng)
+    v = manifold.random_tangent(base, rng)
+    v *= 0.8 / manifold.norm(base, v)
+    path = manifold.exp(
+        np.broadcast_to(base, (len(t), *manifold.point_shape)), manifold.expand(t) * v
+    )
+    data = manifold.exp(path, 0.05 * manifold.random_tangent(path, rng))
+    if signs:  # the same subspaces in other bases
+        data = data * rng.choice([-1.0, 1.0], (len(t), 1, manifold.point_shape[1]))
+    return data, t
+
+
+@pytest.mark.parametrize(("name", "most"), [("grassmann", 12), ("hyperbolic", 10)])
+def test_chain_preconditioner_keeps_lbfgs_fast_on_uneven_knots(name, most):
+    """Uneven data-time knots, where the flat Hessian is ill-conditioned: the neighbour
+    chain must do what the sum over all pairs did (8 and 7 L-BFGS iterations)."""
+    from casteljau import Hyperbolic
+
+    manifold = Grassmann(12, 3) if name == "grassmann" else Hyperbolic(2)
+    data, t = _uneven_geodesic_data(manifold, 4, signs=name == "grassmann")
+    result = fit(manifold, data, t, lam=200.0, samples=201)
+    assert result.converged, result.reason
+    assert result.iterations <= most
+
+
+@pytest.mark.parametrize("degree", [2, 3, 4])
+@pytest.mark.parametrize("lam", [0.0, 5.0, np.inf])
+def test_banded_hessian_with_segments_shorter_than_the_sample_step(degree, lam):
+    """A segment without samples: second-difference stencils then span several segments."""
+    knots = np.array([0.0, 1.0, 1.001, 1.002, 2.0, 3.5])
+    t = knots if np.isinf(lam) else np.array([0.0, 0.5, 1.0005, 1.5, 2.2, 3.0, 3.5])
+    data = np.random.default_rng(8).standard_normal((len(t), 2))
+    samples = degree * 5 + 1
+    with pytest.warns(RuntimeWarning, match="differ in length"):
+        problem = FittingProblem(
+            Euclidean(2), data, t, lam=lam, degree=degree, samples=samples, knots=knots
+        )
+    reference = dense_flat_hessian(problem)
+    hessian = problem.flat_hessian @ np.eye(problem.layout.n_free)
+    hessian = hessian.toarray() if hasattr(hessian, "toarray") else np.asarray(hessian)
+    np.testing.assert_allclose(hessian, reference, rtol=0, atol=1e-11 * np.max(np.abs(reference)))
+    if lam > 0:  # (at λ = 0 the ridge decides: H is singular)
+        x = problem.initial_point()
+        g0 = problem.gradient(x)
+        g1 = problem.gradient(x - problem.preconditioner(x, g0))
+        assert np.max(np.abs(g1)) < 1e-6 * np.max(np.abs(g0))
+
+
+def test_mixed_product_goes_along_the_chain():
+    """Sphere × SPD: the sphere's part by its (identity) ambient map, the SPD part by
+    parallel transport, through the product's vector_transport."""
+    from casteljau import SPD, Product
+
+    M = Product(Sphere(2), SPD(2))
+    problem = uneven_problem(M, 3, False, n=4, seed=9)
+    x = problem.initial_point()
+    g = problem.gradient(x)
+    z = problem.preconditioner(x, g)
+    np.testing.assert_allclose(M.to_tangent(x, z), z, atol=1e-10 * np.max(np.abs(z)))
+    assert float(np.sum(M.inner(x, g, z))) > 0.0
