@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import _rotation_kernels as _kernels
 from .base import Array, Manifold, beta_weight
 
 
@@ -206,8 +207,14 @@ class Rotations(Manifold):
     def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
         return np.asarray(x, dtype=float) @ self._expm(np.asarray(v, dtype=float))
 
+    def _compiled(self, x: Array) -> bool:
+        """Whether the SO(3) kernels take a batch of the size of ``x``."""
+        return self.n == 3 and _kernels.AVAILABLE and x.size >= 9 * _kernels.MIN_BATCH
+
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
+        if self._compiled(x):
+            return _hat3(_kernels.log_vector(x, y))
         q = np.swapaxes(x, -1, -2) @ np.asarray(y, dtype=float)
         return _logm_rotation3(q) if self.n == 3 else _logm_rotation(q)
 
@@ -223,6 +230,9 @@ class Rotations(Manifold):
         return 0.5 * np.sum(np.asarray(u) * v, axis=(-2, -1))
 
     def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
+        w = np.asarray(w, dtype=float)
+        if self._compiled(w):
+            return _kernels.transport_direction(v, w)
         half = self._expm(-0.5 * np.asarray(v, dtype=float))
         return half @ np.asarray(w, dtype=float) @ np.swapaxes(half, -1, -2)
 
@@ -261,6 +271,8 @@ class Rotations(Manifold):
         :math:`U\operatorname{diag}(e^{-it\mu})U^H`.
         """
         x = np.asarray(x, dtype=float)
+        if self._compiled(x):
+            return _kernels.geodesic_tape(x, y, t)
         tape = self._tape(x, y, t)
         if self.n != 3:
             mu, u = tape
@@ -296,7 +308,9 @@ class Rotations(Manifold):
         """
         w = np.asarray(w, dtype=float)
         if tape is None:
-            tape = self._tape(x, y, t)
+            tape = self.geodesic_tape(x, y, t)[1] if self._compiled(w) else self._tape(x, y, t)
+        if isinstance(tape, _kernels.KernelTape):
+            return _kernels.adjoint(tape, w)
         if self.n != 3:
             mu, u = tape
             uh = np.conj(np.swapaxes(u, -1, -2))
