@@ -383,14 +383,14 @@ class FittingProblem:
         r"""Absolute rounding noise of a computed cost value ``cost`` (for the solvers).
 
         Every squared distance :math:`d^2` in :math:`F` comes from points stored to an
-        absolute precision :math:`\delta \approx 64\varepsilon\max|d_i|` (ambient
-        coordinates), so it carries an error of about :math:`2d\delta + \delta^2`.
-        Summed with Cauchy–Schwarz over the :math:`N-2` acceleration terms (weight
-        :math:`1/\Delta s^3`) and the data terms (weight :math:`\lambda w_i/2`), with
-        both parts bounded by ``cost``:
+        absolute precision :math:`\delta \approx 4\varepsilon\max|d_i|` (ambient
+        coordinates), so it carries an error of about :math:`2d\delta` of random sign,
+        plus :math:`\delta^2`.  Summed over the :math:`N-2` acceleration terms (weight
+        :math:`1/\Delta s^3`) and the data terms (weight :math:`\lambda w_i/2`), errors of
+        random sign add in quadrature; with both parts bounded by ``cost``:
 
-        .. math:: 2\delta\sqrt{N F/\Delta s^3} + N\delta^2/\Delta s^3
-                  + \lambda\delta\sqrt{2F\textstyle\sum w_i/\lambda}
+        .. math:: 2\delta\sqrt{F/\Delta s^3} + N\delta^2/\Delta s^3
+                  + \delta\sqrt{2\lambda F\max_i w_i}
                   + \tfrac\lambda2\delta^2\textstyle\sum w_i .
 
         It scales like the cost under a change of the unit of time (with λ scaled to
@@ -398,13 +398,12 @@ class FittingProblem:
         from one that can still decrease.
         """
         f = max(float(cost), 0.0)
-        delta = 64.0 * np.finfo(float).eps * self._point_scale
-        n, step3 = self.samples, self.sample_step**3
-        noise = 2.0 * delta * np.sqrt(n * f / step3) + n * delta**2 / step3
+        delta = 4.0 * np.finfo(float).eps * self._point_scale
+        step3 = self.sample_step**3
+        noise = 2.0 * delta * np.sqrt(f / step3) + self.samples * delta**2 / step3
         if not self.interpolation and self.lam > 0:
-            total = float(np.sum(self.weights))
-            noise += self.lam * delta * np.sqrt(2.0 * f * total / self.lam)
-            noise += 0.5 * self.lam * total * delta**2
+            noise += delta * np.sqrt(2.0 * self.lam * f * float(np.max(self.weights)))
+            noise += 0.5 * self.lam * float(np.sum(self.weights)) * delta**2
         return float(noise)
 
     def cost(self, x: ArrayLike) -> float:

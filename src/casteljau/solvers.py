@@ -173,7 +173,7 @@ class _Evaluator:
     non-finite value counts as an infinite cost.
     """
 
-    def __init__(self, problem: Any):
+    def __init__(self, problem: Any, floor_tolerance: float = FLOOR_TOLERANCE):
         for name in ("manifold", "cost", "gradient"):
             if not hasattr(problem, name):
                 raise TypeError(f"minimize: the problem has no attribute {name!r}")
@@ -186,9 +186,19 @@ class _Evaluator:
         self._both = getattr(problem, "_cost_and_gradient_unchecked", None) or getattr(
             problem, "cost_and_gradient", None
         )
+        self.cost_noise = getattr(problem, "cost_noise", None)
+        self.floor_tolerance = floor_tolerance
         self.cost_evaluations = 0
         self.gradient_evaluations = 0
         self.last_error = ""
+
+    def rounding_floor(self, f: float) -> float:
+        """Decrease below which a cost value ``f`` counts as converged: ``floor_tolerance``
+        relative to ``f``, or the problem's ``cost_noise(f)`` if larger."""
+        floor = self.floor_tolerance * abs(f)
+        if self.cost_noise is not None:
+            floor = max(floor, float(self.cost_noise(f)))
+        return max(floor, _TINY)
 
     def cost_and_gradient(self, x: Array) -> tuple[float, Array]:
         self.cost_evaluations += 1
@@ -428,6 +438,7 @@ class _Method:
         for key, value in {**self.options, **options}.items():
             setattr(self, key, value)
         self.predicted_decrease = 0.0
+        self.model_at_floor = False  # set when a model's predicted decrease is at the floor
         self.restarts = 0
         self.validate()
 
@@ -467,6 +478,11 @@ class _GradientDescent(_Method):
 
     def step(self, x, f, g, gnorm):
         self.predicted_decrease = self.initial_step * gnorm**2
+        if self.ev.cost_noise is not None and self.predicted_decrease <= self.ev.rounding_floor(f):
+            # as for the Wolfe methods' models: a first trial step that can gain no more
+            # than the rounding floor of a problem that knows its noise is not tried
+            self.model_at_floor = True
+            return None
         return _armijo(
             self.ev,
             x,
@@ -508,10 +524,22 @@ class _WolfeMethod(_Method):
             return None
         return z
 
-    def _search(self, x, f, eta, slope, alpha0) -> _Step | None:
+    def _search(self, x, f, eta, slope, alpha0, model: bool = False) -> _Step | None:
         self.predicted_decrease = max(self.predicted_decrease, -alpha0 * slope)
         evaluations = int(self.max_line_search_evaluations)
-        if -alpha0 * slope <= FLOOR_TOLERANCE * max(abs(f), _TINY):
+        at_floor = -alpha0 * slope <= FLOOR_TOLERANCE * max(abs(f), _TINY)
+        if (
+            model
+            and self.ev.cost_noise is not None
+            and -alpha0 * slope <= self.ev.rounding_floor(f)
+        ):
+            # A (quasi-)Newton model predicts a decrease at the rounding floor of a problem
+            # that knows its noise (a fitting problem): converged as far as the cost can
+            # resolve; trials would only measure noise.  (Without ``cost_noise`` the
+            # searches go on: the gradient may still resolve the point better.)
+            self.model_at_floor = True
+            return None
+        if at_floor:
             # the predicted decrease is at the cost's rounding floor: a few trials, not
             # max_line_search_evaluations of them, tell whether any decrease is left
             evaluations = min(evaluations, _FLOOR_EVALUATIONS)
@@ -545,7 +573,7 @@ class _WolfeMethod(_Method):
         :math:`\ell_0` = ``initial_step_length``.
         """
         if z is not None:
-            return self._search(x, f, -z, -self._inner(x, g, z), 1.0)
+            return self._search(x, f, -z, -self._inner(x, g, z), 1.0, model=True)
         if math.isfinite(scale) and scale > 0.0:
             alpha0 = scale
         else:
@@ -588,13 +616,16 @@ class _LBFGS(_WolfeMethod):
 
     def step(self, x, f, g, gnorm):
         self.predicted_decrease = 0.0
+        self.model_at_floor = False
         step = None
         scale = math.nan
         if self.pairs:
             eta = self._direction(x, g)
             slope = self._descent_slope(x, g, eta, gnorm)
             if slope is not None:
-                step = self._search(x, f, eta, slope, 1.0)
+                step = self._search(x, f, eta, slope, 1.0, model=True)
+                if self.model_at_floor:
+                    return None
             if step is None:  # not a descent direction, or the search failed: restart
                 scale = self.gamma
                 self.pairs.clear()
@@ -602,6 +633,8 @@ class _LBFGS(_WolfeMethod):
         if step is None:
             z = self._precondition(x, g)
             step = self._steepest(x, f, g, gnorm, scale, z)
+            if self.model_at_floor:
+                return None
             if step is None and z is not None:  # a poor preconditioner: plain gradient
                 step = self._steepest(x, f, g, gnorm, scale)
         if step is None:
@@ -672,6 +705,7 @@ class _CG(_WolfeMethod):
 
     def step(self, x, f, g, gnorm):
         self.predicted_decrease = 0.0
+        self.model_at_floor = False
         step = None
         slope = None
         pg = self._preconditioned(x, g)  # None: plain gradient
@@ -691,6 +725,8 @@ class _CG(_WolfeMethod):
             scale = 1.0 / curvature if curvature > 0 else math.nan
             step = self._steepest(x, f, g, gnorm, scale, pg)
             slope = -gd
+            if self.model_at_floor:
+                return None
             if step is None and pg is not None:  # a poor preconditioner: plain gradient
                 step = self._steepest(x, f, g, gnorm, scale)
                 d, gd, slope = g, gnorm**2, -(gnorm**2)
@@ -858,7 +894,10 @@ def minimize(
         otherwise the stop is reported as ``"stalled, not converged: ..."`` (a kink of
         the cost, e.g. at a cut locus, or an inaccurate gradient).  A problem may define
         ``cost_noise(f)``, the absolute rounding noise of a cost value ``f``, which raises
-        the floor below; such a cost is taken to be non-negative, and a start whose cost
+        the floor below; for such a problem a (quasi-)Newton or first Armijo step whose
+        predicted decrease is already below the floor is not tried at all (the reason
+        then says so), which saves the line-search evaluations that could only measure
+        noise; such a cost is taken to be non-negative, and a start whose cost
         is below its noise (zero up to rounding: a sum of squares at its minimum)
         returns at iteration 0.  A line search that finds no decrease at all stops the solver: for a
         wrong gradient (reason ``"line search failed ..."``), or -- the usual case --
@@ -929,7 +968,7 @@ def minimize(
         raise ValueError(f"minimize: log_every must be at least 1, got {log_every}")
     log_every = int(log_every)
 
-    ev = _Evaluator(problem)
+    ev = _Evaluator(problem, max(cost_change_tolerance, FLOOR_TOLERANCE))
     solver = _METHOD_CLASSES[method](ev, **method_options)
     M = ev.manifold
 
@@ -974,13 +1013,8 @@ def minimize(
     # the cost or the problem's own estimate of its rounding noise (``cost_noise``).
     gradient_threshold = gradient_tolerance * gnorm
     near_stationary = STATIONARY_FRACTION * gnorm  # see the Returns section
-    cost_noise = getattr(problem, "cost_noise", None)
-
-    def rounding_floor(value: float) -> float:
-        floor = max(cost_change_tolerance, FLOOR_TOLERANCE) * abs(value)
-        if cost_noise is not None:
-            floor = max(floor, float(cost_noise(value)))
-        return max(floor, _TINY)
+    cost_noise = ev.cost_noise
+    rounding_floor = ev.rounding_floor
 
     def gradient_reason() -> str:
         return (
@@ -1024,9 +1058,14 @@ def minimize(
             detail = f"gradient norm {gnorm:.2g}, predicted relative decrease {predicted:.2g}"
             if converged:
                 which = "predicted" if predicted <= floor else f"last step's ({last:.2g})"
+                found = (
+                    "the next step's predicted decrease is below it"
+                    if solver.model_at_floor
+                    else "no step decreases it further"
+                )
                 reason = (
-                    "converged to the rounding floor of the cost: no step decreases it "
-                    f"further ({detail}; {which} relative decrease ≤ {floor:.2g})"
+                    f"converged to the rounding floor of the cost: {found} "
+                    f"({detail}; {which} relative decrease ≤ {floor:.2g})"
                 )
             elif last <= floor:
                 reason = not_stationary("no step decreases the cost any more")
