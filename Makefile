@@ -34,6 +34,9 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/objective.py
 	$(BIN)/python benchmarks/solvers.py
 	$(BIN)/python benchmarks/large_fit.py
+	$(BIN)/python benchmarks/peers.py
+	$(BIN)/python benchmarks/scaling.py
+	$(BIN)/python benchmarks/gradient_samples.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info
