@@ -2,12 +2,11 @@
 
 31 palaeopoles (Kent & Irving 2010), as bundled with the package
 (``casteljau/data/polar_wander_apw.csv``): ages rescaled to [0, 1], angles in
-radians, the ``latitude`` column holding the colatitude.  Several poles share an
-age (one age has four different poles), so the data cannot sit on knots: the fit
-uses a few equally spaced segments with the data between the knots.  The fitting
-problem wants strictly increasing times, so poles of the same age are merged into
-their mean on the sphere, weighted by how many they are; for the data term this is
-what the repeated poles amount to, to second order in their spread.
+radians, the ``latitude`` column holding the colatitude (``casteljau.datasets``
+reads it).  Several poles share an age (one age has four different poles): with
+knots at the data, ``fit`` merges poles of one age into their Riemannian mean,
+weighted by how many they are -- for the data term, what the repeated poles amount to
+to second order in their spread.  The default call converges in well under a second.
 
 Run: ``python examples/sphere_polar_wander.py [--out out/sphere_polar_wander.png]``.
 """
@@ -15,8 +14,6 @@ Run: ``python examples/sphere_polar_wander.py [--out out/sphere_polar_wander.png
 from __future__ import annotations
 
 import argparse
-import csv
-from importlib import resources
 
 import numpy as np
 
@@ -24,48 +21,21 @@ import casteljau
 from casteljau import FittingProblem, Sphere
 
 S2 = Sphere(2)
-OPTIONS = dict(lam=100.0, segments=5, samples=501)
-
-
-def load_poles() -> tuple[np.ndarray, np.ndarray]:
-    """Ages (rescaled to [0, 1]) and unit vectors of the palaeopoles."""
-    path = resources.files("casteljau") / "data" / "polar_wander_apw.csv"
-    with path.open() as f:
-        rows = list(csv.DictReader(f))
-    t = np.array([float(r["time"]) for r in rows])
-    colat = np.array([float(r["latitude"]) for r in rows])
-    lon = np.array([float(r["longitude"]) for r in rows])
-    return t, casteljau.lonlat_to_sphere(lon, colat, degrees=False, colatitude=True)
-
-
-def merge_repeated(t: np.ndarray, points: np.ndarray):
-    """One point per distinct time: the spherical mean, weighted by the multiplicity."""
-    times, index, counts = np.unique(t, return_inverse=True, return_counts=True)
-    merged = np.empty((len(times), 3))
-    for k in range(len(times)):
-        group = points[index == k]
-        mean = group[0]
-        for _ in range(50):  # Karcher mean: mean of the logs, then exp
-            step = np.mean(S2.log(np.broadcast_to(mean, group.shape), group), axis=0)
-            mean = S2.exp(mean, step)
-            if np.linalg.norm(step) < 1e-14:
-                break
-        merged[k] = mean
-    return times, merged, counts.astype(float)
+OPTIONS = dict(lam=100.0)
 
 
 def main(verbose: bool = True, out: str | None = None) -> dict:
-    t_all, poles = load_poles()
-    t, data, weights = merge_repeated(t_all, poles)
-    problem = FittingProblem(S2, data, t, weights=weights, **OPTIONS)
+    t_all, poles = casteljau.datasets.polar_wander()
+    problem = FittingProblem(S2, poles, t_all, **OPTIONS)
+    t = problem.t  # the distinct ages (the problem merged the repeated ones)
     initial = problem.cost(problem.initial_point())
-    result = casteljau.fit(S2, data, t, weights=weights, **OPTIONS)
+    result = casteljau.fit(S2, poles, t_all, **OPTIONS)
 
     residual = np.degrees(S2.dist(result.curve(t_all), poles))
     if verbose:
         print(
             f"polar wander: {len(t_all)} poles at {len(t)} distinct ages, "
-            f"{OPTIONS} (weights = poles per age)"
+            f"{OPTIONS}, {result.curve.n_segments} segments"
         )
         print(f"  initial cost {initial:.6g}  ->  final cost {result.cost:.6g}")
         print(f"  iterations {result.iterations}, stopped: {result.reason}")

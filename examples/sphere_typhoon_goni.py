@@ -17,8 +17,6 @@ Run: ``python examples/sphere_typhoon_goni.py [--out out/sphere_typhoon_goni.png
 from __future__ import annotations
 
 import argparse
-import csv
-from importlib import resources
 
 import numpy as np
 
@@ -29,19 +27,8 @@ EARTH_KM = 6371.0
 OPTIONS = dict(lam=1e5, segments=20, samples=801)
 
 
-def load_goni() -> tuple[np.ndarray, np.ndarray]:
-    """Times (rescaled to [0, 1]) and unit vectors of the Goni best track."""
-    path = resources.files("casteljau") / "data" / "typhoon_goni_2015.csv"
-    with path.open() as f:
-        rows = list(csv.DictReader(f))
-    t = np.array([float(r["time"]) for r in rows])
-    colat = np.array([float(r["latitude"]) for r in rows])
-    lon = np.array([float(r["longitude"]) for r in rows])
-    return t, casteljau.lonlat_to_sphere(lon, colat, degrees=False, colatitude=True)
-
-
 def main(verbose: bool = True, out: str | None = None) -> dict:
-    t, data = load_goni()
+    t, data = casteljau.datasets.typhoon_goni()
     S2 = Sphere(2)
     problem = FittingProblem(S2, data, t, **OPTIONS)
     initial = problem.cost(problem.initial_point())

@@ -264,3 +264,17 @@ def test_progress_lines_when_stderr_is_not_a_terminal(capsys):
     err = capsys.readouterr().err
     assert "casteljau fit: 1/3 tracks, 0 skipped" in err
     assert "casteljau fit: 2/3 tracks, 1 skipped" in err
+
+
+def test_repeated_times_are_merged_not_skipped(tmp_path, capsys):
+    """Two fixes at one time (as in the polar wander file) are fitted through their mean."""
+    src, out = tracks_csv(tmp_path / "in.csv"), tmp_path / "out.csv"
+    table = pd.read_csv(src)
+    extra = table[table.storm == "A"].iloc[[3]].assign(lat=lambda f: f.lat + 0.2)
+    pd.concat([table, extra]).to_csv(src, index=False)
+    code = run(src, "--lonlat", "lon,lat", "--time", "when", "--id", "storm", "--samples", "9",
+               "--out", out)  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    assert "2 fitted, 0 skipped" in capsys.readouterr().err
+    fitted = pd.read_csv(out)
+    assert fitted.groupby("storm").size().to_dict() == {"A": 9, "B": 9}

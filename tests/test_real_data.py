@@ -1,6 +1,7 @@
 """Any time stamps, data between the knots, weights and a chosen number of segments."""
 
 import csv
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -138,14 +139,27 @@ def test_noisy_sphere_samples_converge_to_the_true_curve():
 
 def test_default_knots_rule_and_interpolation_needs_knots():
     rng = np.random.default_rng(0)
-    few = Sphere(2).random_point(rng, MAX_KNOTS_AT_DATA)
+    few = Sphere(2).random_point(rng, 50)
     problem = FittingProblem(Sphere(2), few, samples=1601)
-    np.testing.assert_array_equal(problem.knots, np.arange(MAX_KNOTS_AT_DATA))
-    t = np.sort(rng.uniform(0, 1, 300))
+    np.testing.assert_array_equal(problem.knots, np.arange(50))
+    # past the old 50-point threshold: still a knot at every (evenly spread) data time
+    t = np.arange(300.0) + rng.uniform(-0.2, 0.2, 300)
     many = FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t)
-    np.testing.assert_allclose(many.knots, np.linspace(t[0], t[-1], default_segments(300) + 1))
+    np.testing.assert_allclose(many.knots, t, rtol=0, atol=1e-12)
+    assert many.layout.n_segments == default_segments(300) == 299
+    assert many.samples == 8 * 299 + 1  # 8 samples per segment beyond 200 segments
+    # beyond MAX_KNOTS_AT_DATA segments: that many, at quantiles of the data times
+    m = MAX_KNOTS_AT_DATA + 51
+    t = np.sort(rng.uniform(0, 1, m))
+    most = FittingProblem(Euclidean(1), rng.standard_normal((m, 1)), t)
+    assert most.layout.n_segments >= MAX_KNOTS_AT_DATA // 2
+    assert most.knots[0] == t[0] and most.knots[-1] == t[-1]
+    # interpolation by default passes through every point
+    t = np.arange(300.0) + rng.uniform(-0.2, 0.2, 300)
+    exact = FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, lam=np.inf)
+    np.testing.assert_allclose(exact.knots, t, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match="interpolation"):
-        FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, lam=np.inf)
+        FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, lam=np.inf, segments=30)
     with pytest.raises(ValueError, match="not both"):
         FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, knots=[0, 1], segments=3)
     with pytest.raises(ValueError, match="segments"):
@@ -231,9 +245,17 @@ def test_overflow_is_an_error_not_a_value():
 
 def test_very_uneven_knots_warn():
     data = Sphere(2).random_point(np.random.default_rng(0), 4)
+    t = [0.0, 0.01, 1.0, 2.0]
     with pytest.warns(RuntimeWarning, match="ill-conditioned"):
-        FittingProblem(Sphere(2), data, t=[0.0, 0.01, 1.0, 2.0], lam=1.0, samples=100)
+        FittingProblem(Sphere(2), data, t, knots=t, lam=1.0, samples=100)
+    with pytest.warns(RuntimeWarning, match="ill-conditioned"):
+        FittingProblem(Sphere(2), data, t, lam=np.inf, samples=100)  # knots at the data
     FittingProblem(Sphere(2), data, t=[0.0, 0.1, 1.0, 2.0], lam=1.0, samples=100)  # 10: quiet
+    # the default knots drop the one 0.01 after the first: quiet, data between the knots
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        default = FittingProblem(Sphere(2), data, t, lam=1.0, samples=100)
+    np.testing.assert_array_equal(default.knots, [0.0, 1.0, 2.0])
 
 
 # -- real trajectories: typhoon Goni, polar wander, IBTrACS -----------------------------
@@ -242,6 +264,7 @@ IBTRACS = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo
 
 
 def shipped(name):
+    """Times, longitudes and colatitudes (radians) of a shipped file, as stored."""
     from importlib import resources
 
     path = resources.files("casteljau") / "data" / name
@@ -251,6 +274,19 @@ def shipped(name):
     colat = np.array([float(r["latitude"]) for r in rows])
     lon = np.array([float(r["longitude"]) for r in rows])
     return t, lon, colat
+
+
+def test_datasets_read_the_shipped_files_as_colatitude():
+    from casteljau import datasets, lonlat_to_sphere
+
+    for loader, name in [(datasets.typhoon_goni, "typhoon_goni_2015.csv"),
+                         (datasets.polar_wander, "polar_wander_apw.csv")]:  # fmt: skip
+        t, x = loader()
+        t_raw, lon, colat = shipped(name)
+        np.testing.assert_array_equal(t, t_raw)
+        np.testing.assert_array_equal(
+            x, lonlat_to_sphere(lon, colat, degrees=False, colatitude=True)
+        )
 
 
 def test_goni_read_as_colatitude_is_its_known_path():
@@ -296,12 +332,16 @@ def test_polar_wander_with_repeated_ages_between_the_knots():
     assert len(t) == 31 and len(np.unique(t)) == 23
     x = lonlat_to_sphere(lon, colat, degrees=False, colatitude=True)
     S2 = Sphere(2)
-    with pytest.raises(ValueError, match="strictly increasing"):
-        fit(S2, x, t, segments=5)
+    # repeated ages between the knots are fitted as they are ...
+    direct = fit(S2, x, t, lam=100.0, segments=5, samples=501)
+    assert direct.converged and direct.curve.n_segments == 5
+    # ... and give nearly the fit of their means, weighted by their counts
     ages, index, counts = np.unique(t, return_inverse=True, return_counts=True)
     merged = np.stack([S2.project(np.mean(x[index == k], axis=0)) for k in range(len(ages))])
     result = fit(S2, merged, ages, lam=100.0, segments=5, samples=501, weights=counts)
     assert result.curve.n_segments == 5
+    s = np.linspace(0, 1, 200)
+    assert np.degrees(np.max(S2.dist(direct.curve(s), result.curve(s)))) < 1.0
     degrees = np.degrees(S2.dist(result.curve(t), x))
     assert np.sqrt(np.mean(degrees**2)) < 8 and degrees.max() < 20
     assert np.all(x @ [0, 0, 1.0] > np.cos(np.radians(40)))  # all poles north of 50°N

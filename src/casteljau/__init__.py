@@ -13,6 +13,7 @@ the De Casteljau tree.
 2.6497
 """
 
+from . import datasets
 from .convert import (
     TimeAxis,
     longitude_convention,
@@ -32,18 +33,24 @@ from .io import load, save
 from .manifolds import *  # noqa: F403
 from .manifolds import __all__ as _manifolds
 from .objective import FittingProblem, acceleration
+from .smoothing import LamSearch, PathResult, fit_path, influence_trace
 from .solvers import SolverResult, minimize
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "datasets",
     "BezierCurve",
     "FitResult",
     "FittingProblem",
     "SolverResult",
     "acceleration",
     "fit",
+    "fit_path",
+    "influence_trace",
     "interpolate",
+    "LamSearch",
+    "PathResult",
     "minimize",
     "TimeAxis",
     "load",

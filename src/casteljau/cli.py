@@ -298,11 +298,10 @@ def _fit_track(args, frame, columns, manifold):
         points, convention = _track_points(args, frame, columns, manifold)
     except ValueError as err:
         raise TrackError(str(err)) from None
-    if np.any(np.diff(times) == 0):
-        i = int(np.argmax(np.diff(times) == 0))
-        raise TrackError(f"repeated time {raw_times.iloc[order[i]]!r} (rows {i} and {i + 1})")
+    if len(np.unique(times)) < 2:  # repeated times are merged by the fit; one time is not a track
+        raise TrackError(f"all {len(times)} points share one time")
     segments = args.segments
-    samples = 1601 if segments is None else max(1601, 4 * args.degree * segments + 1)
+    samples = None if segments is None else max(1601, 4 * args.degree * segments + 1)
     try:
         result = fit(
             manifold,

@@ -55,6 +55,11 @@ class FitResult:
         The problem that was solved (for ``cost``, ``gradient``, warm starts).
     solver : SolverResult
         The solver's own record (evaluation counts, time).
+    lam : float
+        The λ of the fit (the chosen one for ``lam="gcv"`` or ``"cv"``).
+    lam_search : LamSearch or None
+        For ``lam="gcv"`` / ``"cv"``: every λ tried and its score
+        (:class:`casteljau.smoothing.LamSearch`).
     """
 
     curve: BezierCurve
@@ -69,15 +74,17 @@ class FitResult:
     history: dict[str, list[float]] = field(repr=False)
     problem: FittingProblem = field(repr=False)
     solver: SolverResult = field(repr=False)
+    lam: float | None = None
+    lam_search: Any = field(default=None, repr=False)
 
 
 def fit(
     manifold: Manifold,
     data: ArrayLike,
     t: ArrayLike | None = None,
-    lam: float = 10.0,
+    lam: float | str = 10.0,
     degree: int = 3,
-    samples: int = 1601,
+    samples: int | None = None,
     init: BezierCurve | FitResult | ArrayLike | None = None,
     *,
     knots: ArrayLike | None = None,
@@ -86,6 +93,8 @@ def fit(
     solver: str = "lbfgs",
     time_unit: str = "h",
     scalar_first: bool = False,
+    folds: int = 5,
+    random_state: int | None = 0,
     **solver_options: Any,
 ) -> FitResult:
     r"""Fit a C¹ composite Bézier curve to manifold-valued data.
@@ -104,16 +113,24 @@ def fit(
         shape ``(m, 4)``; on ``SpecialEuclidean(3)`` also ``(rotations,
         translations)`` pairs (see :func:`casteljau.convert.prepare_inputs`).
     t : array_like, shape ``(m,)``, optional
-        Strictly increasing times; default ``0, …, m-1``.  Numbers, or dates/times
+        Increasing times; default ``0, …, m-1``.  Points sharing a time are merged
+        into their mean with the default knots, fitted as they are with ``segments``
+        or ``knots``, and refused by interpolation (see :class:`FittingProblem`).
+        Numbers, or dates/times
         (``numpy.datetime64``, ``datetime``, ISO-8601 strings, pandas), which become
         float times in ``time_unit`` since the first one; the curve records them in
         ``curve.time_axis`` and then accepts dates/times too.
-    lam : float
+    lam : float or {"gcv", "cv"}
         Data weight λ ≥ 0; ``numpy.inf`` interpolates (see :func:`interpolate`).
+        ``"gcv"`` chooses λ by generalised cross-validation, ``"cv"`` by k-fold
+        cross-validation (:mod:`casteljau.smoothing`); the result's ``lam`` is the
+        choice and ``lam_search`` the scores against λ.  λ depends on the unit of
+        time (it scales as time⁻³); the automatic choices do not.
     degree : int
         Degree of every Bézier segment (≥ 2); 3 = cubic.
-    samples : int
-        Samples ``N`` of the discrete acceleration.
+    samples : int, optional
+        Samples ``N`` of the discrete acceleration; default 1601, more for more than
+        200 segments (:func:`casteljau.knots.default_samples`).
     init : BezierCurve, FitResult or array, optional
         Start: a C¹ curve with the problem's knots and degree, a previous result
         (warm start), or free control points; default
@@ -129,6 +146,8 @@ def fit(
         ``"s"``, ``"D"``, ...).
     scalar_first : bool
         Quaternion data in ``(w, x, y, z)`` order instead of scipy's ``(x, y, z, w)``.
+    folds, random_state :
+        For ``lam="cv"``: number of folds and the seed of their (deterministic) draw.
     **solver_options :
         Passed to :func:`casteljau.solvers.minimize` (tolerances, ``max_iterations``,
         ``verbose``, ``callback``, ...).  A name that is neither a parameter of
@@ -145,6 +164,11 @@ def fit(
     data, t, time_axis = prepare_inputs(manifold, data, t, time_unit, scalar_first=scalar_first)
     if knots is not None:
         knots = time_axis.to_float(knots)
+    choice = None
+    if isinstance(lam, str):
+        from .smoothing import check_lam_choice
+
+        choice, lam = check_lam_choice(lam), 1.0  # the search sets λ
     problem = FittingProblem(
         manifold,
         data,
@@ -157,6 +181,24 @@ def fit(
         segments=segments,
     )
     x0 = _start(problem, init)
+    if choice is not None:
+        from .smoothing import select_lam
+
+        return select_lam(
+            problem,
+            x0,
+            choice,
+            solver=solver,
+            time_axis=time_axis,
+            folds=folds,
+            random_state=random_state,
+            **solver_options,
+        )
+    return _solve(problem, x0, solver, time_axis, solver_options)
+
+
+def _solve(problem: FittingProblem, x0: Array, solver: str, time_axis, solver_options) -> FitResult:
+    """Minimise ``problem`` from ``x0`` and wrap the outcome as a :class:`FitResult`."""
     result = minimize(problem, x0, method=solver, **solver_options)
     acc, data_term = problem.parts(result.x)
     curve = problem.curve(result.x)
@@ -174,6 +216,7 @@ def fit(
         history=result.history,
         problem=problem,
         solver=result,
+        lam=problem.lam,
     )
 
 
@@ -182,7 +225,7 @@ def interpolate(
     data: ArrayLike,
     t: ArrayLike | None = None,
     degree: int = 3,
-    samples: int = 1601,
+    samples: int | None = None,
     init: BezierCurve | FitResult | ArrayLike | None = None,
     **options: Any,
 ) -> FitResult:

@@ -40,6 +40,13 @@ from .curve import (
     segment_sum_matrix,
 )
 from .initial import start_curve
+from .knots import (
+    MAX_KNOTS_AT_DATA,
+    default_knots,
+    default_samples,
+    default_segments,
+    merge_repeated,
+)
 from .manifolds.base import Array, Manifold, adjoint_with_tape
 from .manifolds.power import Power
 from .preconditioner import FlatPreconditioner
@@ -112,24 +119,39 @@ class FittingProblem:
     data : array_like, shape ``(m, *point_shape)``
         Data points :math:`d_0, \dots, d_{m-1}`, at least 2.
     t : array_like, shape ``(m,)``, optional
-        Strictly increasing data times; default ``0, 1, …, m-1``.
+        Increasing data times; default ``0, 1, …, m-1``.  Equal times are allowed
+        except for interpolation (see below).
     lam : float
         Data weight λ ≥ 0; ``numpy.inf`` means interpolation.
     degree : int
         Degree ``K ≥ 2`` of every Bézier segment.
-    samples : int
+    samples : int, optional
         Number ``N`` of equispaced samples of the discrete acceleration; at least
-        ``degree · n_segments + 1`` so that every segment is seen.
+        ``degree · n_segments + 1`` so that every segment is seen.  Default
+        :func:`~casteljau.knots.default_samples`: 1601 up to 200 segments, growing
+        with the segments beyond.
     knots : array_like, optional
         Segment boundaries, strictly increasing, covering the data times.
     segments : int, optional
         Number of segments at equally spaced knots over ``[t_0, t_{m-1}]``
-        (instead of ``knots``).  Default rule (neither given): with at most
-        :data:`MAX_KNOTS_AT_DATA` data points the knots are the data times (one
-        segment between consecutive points, as in the paper); with more,
-        :func:`default_segments` equally spaced segments.
+        (instead of ``knots``).  Default rule (neither given): a knot at every
+        distinct data time (one segment between consecutive times, as in the paper
+        and as smoothing splines have), knots much closer than the median step
+        dropped and long gaps split, at most :data:`MAX_KNOTS_AT_DATA` segments
+        (:func:`~casteljau.knots.default_knots`); for interpolation exactly the
+        data times.
     weights : array_like, shape ``(m,)``, optional
         Per-point weights :math:`w_i \ge 0` of the data term; default 1.
+
+    Repeated times: with the default knots, points that share a time are merged
+    into their weighted Riemannian mean with the weights summed
+    (:func:`~casteljau.knots.merge_repeated`, as R's ``smooth.spline``); with
+    ``segments`` or ``knots`` they are fitted as they are; interpolation raises
+    ``ValueError``.  :attr:`data`, :attr:`t` and :attr:`weights` are what the
+    objective fits (the merged points); the input as given is kept as
+    :attr:`input_data`, :attr:`input_t` and :attr:`input_weights` (the same arrays
+    when nothing was merged), for residuals at every original point, and
+    :attr:`input_index` maps each input point to its row of :attr:`data`.
 
     Where time starts does not matter: the problem keeps ``t`` and ``knots`` as given
     (read-only copies, like ``data`` and ``weights``) and computes with times shifted
@@ -151,7 +173,7 @@ class FittingProblem:
         t: ArrayLike | None = None,
         lam: float = 10.0,
         degree: int = 3,
-        samples: int = 1601,
+        samples: int | None = None,
         knots: ArrayLike | None = None,
         weights: ArrayLike | None = None,
         segments: int | None = None,
@@ -162,13 +184,32 @@ class FittingProblem:
         if t is None:
             t = np.arange(float(m))
         else:
-            t = check_times(t, "t")
+            t = check_times(t, "t", strict=False)
             if t.shape != (m,):
                 raise ValueError(f"t must have one time per data point ({m}), got {t.size}")
         lam = check_lam(lam)
         degree = check_degree(degree)
+        weights = check_weights(weights, m)
+        self.input_data = frozen(data)
+        self.input_t = frozen(t)
+        self.input_weights = frozen(weights)
+        self.input_index = np.arange(m)
+        repeated = np.diff(t) == 0
+        if np.any(repeated) and np.isinf(lam):
+            i = int(np.argmax(repeated))
+            raise ValueError(
+                f"lam = inf (interpolation) needs distinct times, but t[{i}] = t[{i + 1}] = "
+                f"{t[i]:g}: a curve cannot pass through two points at one time; use a "
+                "finite lam (points sharing a time are then merged into their mean)"
+            )
+        if np.any(repeated) and knots is None and segments is None:
+            t, data, weights, self.input_index = merge_repeated(manifold, t, data, weights)
+            m = len(t)
+            if m < 2:
+                raise ValueError("t: need at least 2 distinct times, got 1")
+        self.input_index.flags.writeable = False
         # Time starts at 0 inside: every time below is relative to the origin.
-        origin, shifted_knots = _knots(t, knots, segments)
+        origin, shifted_knots = _knots(t, knots, segments, np.isinf(lam))
         shifted_t = t - origin
         if shifted_t[0] < shifted_knots[0] or shifted_t[-1] > shifted_knots[-1]:
             raise ValueError(
@@ -176,16 +217,17 @@ class FittingProblem:
                 f"[{origin + shifted_knots[0]:g}, {origin + shifted_knots[-1]:g}]"
             )
         n_segments = len(shifted_knots) - 1
+        if samples is None:
+            samples = default_samples(shifted_knots, degree)
         samples = check_samples(samples, degree, n_segments)
         check_sample_step(shifted_knots[-1], samples, "t" if knots is None else "knots")
-        weights = check_weights(weights, m)
         interpolation = np.isinf(lam)
         if interpolation and (
             shifted_t.shape != shifted_knots.shape or np.any(shifted_t != shifted_knots)
         ):
             raise ValueError(
                 "lam = inf (interpolation) needs one data point on every knot; "
-                "with data between the knots use a finite lam"
+                "with data between the knots use a finite lam, or knots=t"
             )
 
         self.base = manifold
@@ -320,7 +362,10 @@ class FittingProblem:
 
     def initial_point(self) -> Array:
         """A C¹ curve through (near) the data, as free points (:func:`initial.start_curve`)."""
-        control = start_curve(self.base, self._t, self.data, self.layout.knots, self.degree)
+        t, data = self._t, self.data
+        if np.any(np.diff(t) == 0):  # data between the knots at repeated times
+            t, data, _, _ = merge_repeated(self.base, t, data, self.weights)
+        control = start_curve(self.base, t, data, self.layout.knots, self.degree)
         return self.layout.free_points(control)
 
     # -- objective ------------------------------------------------------------------
@@ -463,23 +508,16 @@ CUT_LOCUS_MARGIN = 1e-3
 #: Adjacent segments whose lengths differ by more than this factor trigger a warning.
 MAX_STEP_RATIO = 20.0
 
-#: Up to this many data points the default knots are the data times.
-MAX_KNOTS_AT_DATA = 50
 
-
-def default_segments(m: int) -> int:
-    """Default number of segments for ``m`` data points beyond :data:`MAX_KNOTS_AT_DATA`.
-
-    About one segment per ten points, at most 100: ``min(100, ceil(m / 10))``.
-    """
-    return int(min(100, np.ceil(m / 10)))
-
-
-def _knots(t: Array, knots: ArrayLike | None, segments: int | None) -> tuple[float, Array]:
+def _knots(
+    t: Array, knots: ArrayLike | None, segments: int | None, interpolation: bool = False
+) -> tuple[float, Array]:
     """``(origin, knots - origin)`` from explicit ``knots``, ``segments`` or the default rule.
 
     The origin is the first knot (``t[0]`` unless ``knots`` are given); the knots are
-    returned relative to it, equally spaced ones computed in relative time.
+    returned relative to it, equally spaced ones computed in relative time.  The default
+    (:func:`~casteljau.knots.default_knots`) needs distinct times ``t``; for interpolation
+    it is the data times themselves.
     """
     if knots is not None and segments is not None:
         raise ValueError("give either knots or segments, not both")
@@ -488,8 +526,18 @@ def _knots(t: Array, knots: ArrayLike | None, segments: int | None) -> tuple[flo
         return float(knots[0]), knots - knots[0]
     origin = float(t[0])
     if segments is None:
-        if len(t) <= MAX_KNOTS_AT_DATA:
-            return origin, t - origin
-        segments = default_segments(len(t))
+        shifted = t - origin
+        return origin, (shifted if interpolation else default_knots(shifted))
     segments = check_count("segments", segments, 1)
     return origin, np.linspace(0.0, t[-1] - origin, segments + 1)
+
+
+__all__ = [
+    "CUT_LOCUS_MARGIN",
+    "MAX_KNOTS_AT_DATA",
+    "MAX_STEP_RATIO",
+    "FittingProblem",
+    "acceleration",
+    "default_segments",
+    "sample_times",
+]

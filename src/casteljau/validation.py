@@ -257,11 +257,13 @@ def check_data(manifold: Manifold, data: Any, name: str = "data") -> Array:
     return check_on_manifold(manifold, data, name)
 
 
-def check_times(times: Any, name: str = "t") -> Array:
+def check_times(times: Any, name: str = "t", strict: bool = True) -> Array:
     """Finite, strictly increasing 1-D float array of at least two times.
 
-    The span ``times[-1] - times[0]`` must be finite (``±1e308`` overflows): the
-    problem works with differences of times, never with the times themselves.
+    With ``strict=False`` (data times) equal neighbours are allowed, but not a
+    decrease, and the times must not all be equal.  The span ``times[-1] - times[0]``
+    must be finite (``±1e308`` overflows): the problem works with differences of times,
+    never with the times themselves.
     """
     times = as_real_array(times, name)
     if times.ndim != 1 or times.size < 2:
@@ -273,13 +275,17 @@ def check_times(times: Any, name: str = "t") -> Array:
     with np.errstate(over="ignore", invalid="ignore"):
         steps = np.diff(times)
         span = times[-1] - times[0]
-    if np.any(steps <= 0):
-        i = int(np.argmax(steps <= 0))
+    bad = steps <= 0 if strict else steps < 0
+    if np.any(bad):
+        i = int(np.argmax(bad))
         kind = "duplicate" if steps[i] == 0 else "decreasing"
+        need = "strictly increasing" if strict else "increasing (equal times allowed)"
         raise ValueError(
-            f"{name} must be strictly increasing: {name}[{i}] = {times[i]:g} and "
+            f"{name} must be {need}: {name}[{i}] = {times[i]:g} and "
             f"{name}[{i + 1}] = {times[i + 1]:g} are {kind}"
         )
+    if not strict and not span > 0:
+        raise ValueError(f"{name} must not all be equal (all {name} = {times[0]:g})")
     if not np.isfinite(span):
         raise ValueError(
             f"{name} must span a finite interval: {name}[-1] - {name}[0] = "
