@@ -70,16 +70,21 @@ if AVAILABLE:
         return sin_s / sin_1
 
     @numba.njit(cache=True)
+    def _relative(x, y, b, q):  # pragma: no cover - compiled
+        """``q = x[b]ᵀ y[b]``, the rotation from ``x[b]`` to ``y[b]``."""
+        for i in range(3):
+            for j in range(3):
+                q[i, j] = x[b, 0, i] * y[b, 0, j] + x[b, 1, i] * y[b, 1, j]
+                q[i, j] += x[b, 2, i] * y[b, 2, j]
+
+    @numba.njit(cache=True)
     def log_kernel(x, y, v):  # pragma: no cover - compiled
         """Axis vectors of log(xᵀy) row by row; returns the number of angles π."""
         rows = x.shape[0]
         q = np.empty((3, 3))
         failed = 0
         for b in range(rows):
-            for i in range(3):
-                for j in range(3):
-                    q[i, j] = x[b, 0, i] * y[b, 0, j] + x[b, 1, i] * y[b, 1, j]
-                    q[i, j] += x[b, 2, i] * y[b, 2, j]
+            _relative(x, y, b, q)
             if not _log_row(q, v, b):
                 failed += 1
         return failed
@@ -96,10 +101,7 @@ if AVAILABLE:
         step = np.empty((3, 3))
         failed = 0
         for b in range(rows):
-            for i in range(3):
-                for j in range(3):
-                    q[i, j] = x[b, 0, i] * y[b, 0, j] + x[b, 1, i] * y[b, 1, j]
-                    q[i, j] += x[b, 2, i] * y[b, 2, j]
+            _relative(x, y, b, q)
             if not _log_row(q, v, b):
                 failed += 1
             v0, v1, v2 = v[b, 0], v[b, 1], v[b, 2]
