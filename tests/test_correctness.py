@@ -162,3 +162,14 @@ def test_a_kink_is_reported_as_a_stall_not_convergence():
         result = minimize(problem, np.array([0.7, 0.3]), method, max_iterations=2000)
         assert not result.converged, (method, result.reason)
         assert result.gradient_norm >= 1.0
+
+
+def test_parts_of_the_last_point_are_reused_but_never_stale():
+    problem = FittingProblem(Sphere(2), PAPER_S2, lam=10.0, samples=101)
+    x = problem.initial_point()
+    cost, _ = problem.cost_and_gradient(x)
+    assert sum(problem.parts(x)) == cost
+    y = problem.manifold.exp(x, 0.1 * problem.manifold.random_tangent(x, np.random.default_rng(1)))
+    x[...] = y  # the same array, edited in place
+    fresh = FittingProblem(Sphere(2), PAPER_S2, lam=10.0, samples=101)
+    assert problem.parts(x) == fresh.parts(y)

@@ -257,6 +257,7 @@ class FittingProblem:
         self.manifold = Power(manifold, self.layout.n_free)
         self.sample_step = float((knots[-1] - knots[0]) / (self.samples - 1))
         self._point_scale = max(1.0, float(np.max(np.abs(data))))
+        self._last_parts: tuple[Array, float, float] | None = None
         # Where every evaluation sits is fixed by the times alone: locate once.
         times = sample_times(knots, self.samples)
         if not interpolation:
@@ -377,6 +378,7 @@ class FittingProblem:
             return self._forward_unchecked(x)
 
     def _forward_unchecked(self, x: Array):
+        self._last_parts = None
         control = self.control_points(x)
         self._check_off_cut_locus(control[:, :-1], control[:, 1:], "consecutive control points")
         levels, tapes = de_casteljau(self.base, gather_control(control, self._segment), self._u)
@@ -397,6 +399,8 @@ class FittingProblem:
                 f"numerical breakdown evaluating the objective (A = {acc:.3g}, data term = "
                 f"{data_term:.3g}): control points too far apart for floating point"
             )
+        # the parts of the last point evaluated: ``parts`` of a solver's result is free
+        self._last_parts = (np.array(x), acc, data_term)
         return control, (levels, tapes), points, mid, residual, data_log, acc, data_term
 
     def _check_off_cut_locus(self, a, b, what: str) -> None:
@@ -421,7 +425,11 @@ class FittingProblem:
         return self._parts_unchecked(self._check_x(x))
 
     def _parts_unchecked(self, x: ArrayLike) -> tuple[float, float]:
-        out = self._forward(np.asarray(x, dtype=float))
+        x = np.asarray(x, dtype=float)
+        last = self._last_parts
+        if last is not None and np.array_equal(last[0], x):  # a solver's final point
+            return last[1], last[2]
+        out = self._forward(x)
         return out[6], out[7]
 
     def cost_noise(self, cost: float) -> float:
