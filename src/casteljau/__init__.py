@@ -14,6 +14,7 @@ the De Casteljau tree.
 """
 
 from . import datasets
+from .baselines import tangent_space_fit
 from .convert import (
     TimeAxis,
     longitude_convention,
@@ -40,6 +41,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "datasets",
+    "tangent_space_fit",
     "BezierCurve",
     "FitResult",
     "FittingProblem",

@@ -85,7 +85,7 @@ def fit(
     lam: float | str = 10.0,
     degree: int = 3,
     samples: int | None = None,
-    init: BezierCurve | FitResult | ArrayLike | None = None,
+    init: BezierCurve | FitResult | ArrayLike | str | None = None,
     *,
     knots: ArrayLike | None = None,
     segments: int | None = None,
@@ -131,9 +131,10 @@ def fit(
     samples : int, optional
         Samples ``N`` of the discrete acceleration; default 1601, more for more than
         200 segments (:func:`casteljau.knots.default_samples`).
-    init : BezierCurve, FitResult or array, optional
+    init : BezierCurve, FitResult, array or "tangent", optional
         Start: a C¹ curve with the problem's knots and degree, a previous result
-        (warm start), or free control points; default
+        (warm start), free control points, or ``"tangent"``: the free points of the
+        tangent-space curve (:func:`casteljau.baselines.tangent_space_fit`); default
         :meth:`FittingProblem.initial_point`.
     knots, segments, weights :
         Segment boundaries, or their number (equally spaced), and per-point data
@@ -252,6 +253,8 @@ def _rotation_data(manifold: Manifold, data: Any) -> Any:
 def _start(problem: FittingProblem, init) -> Array:
     if init is None:
         return problem.initial_point()
+    if isinstance(init, str) and init == "tangent":
+        return _tangent_start(problem)
     if isinstance(init, FitResult):
         init = init.curve
     if isinstance(init, BezierCurve):
@@ -265,3 +268,49 @@ def _start(problem: FittingProblem, init) -> Array:
             f"got {x.shape}"
         )
     return check_on_manifold(problem.manifold, x, "init")
+
+
+def _tangent_start(problem: FittingProblem) -> Array:
+    """Free points of the tangent-space (LS) curve with the problem's knots and degree.
+
+    Base point ``d_0``, or when some data point lies in its cut locus the data point
+    of least largest distance to the others that has none.  The mapped-back curve
+    need not be C¹ on the manifold; its free points rebuild a C¹ curve (for
+    interpolation the junctions, fixed to the data, are not among the free points).
+    """
+    from .baselines import tangent_space_fit
+
+    M, data = problem.base, problem.data
+
+    def tangent_curve(k: int) -> BezierCurve:
+        return tangent_space_fit(
+            M,
+            data,
+            problem.t,
+            lam=problem.lam,
+            degree=problem.degree,
+            samples=problem.samples,
+            base=data[k],
+            knots=problem.knots,
+            weights=problem.weights,
+        )
+
+    try:
+        curve = tangent_curve(0)
+    except ValueError as error:
+        if "cut locus" not in str(error):
+            raise
+        # d_0 sees a point in its cut locus (as d_3 = -d_0 in the paper's Table 1):
+        # try the data points in order of their largest distance to the others
+        order = np.argsort([np.max(M.dist(d, data)) for d in data], kind="stable")
+        for k in [int(i) for i in order if i != 0]:
+            try:
+                curve = tangent_curve(k)
+                break
+            except ValueError as again:
+                if "cut locus" not in str(again):
+                    raise
+        else:
+            raise
+    x = problem.layout.free_points(np.asarray(curve.control_points))
+    return check_on_manifold(problem.manifold, problem.manifold.project(x), "init")
