@@ -437,16 +437,17 @@ def gradient_check(
         if disagreement <= AGREEMENT_TOLERANCE:
             break
     reference, scale, disagreement, h = best or (np.nan, floor, np.inf, np.nan)
-    # The gradient's own rounding noise: its derivative along ξ at two points a rounding
-    # step away (1e-10 of the length scale moves the true value by far less than the
-    # tolerance).  Where that noise reaches the tolerance -- an ill-conditioned problem,
-    # e.g. a degree-2 chain extrapolating far out on Hⁿ -- no check can count.
-    nudge = 1e-10 * length_scale(problem, x)
+    # The gradient's own rounding noise, where the problem is ill-conditioned (its cost is
+    # noisier than a well-conditioned evaluation's, see measured_rounding): its derivative
+    # along ξ at two points a rounding step away.  Where that reaches the tolerance, no
+    # check can count.
     wobble = 0.0
-    for _ in range(2):
-        y = M.exp(x, nudge * unit_tangent(M, x, rng))
-        g = problem.gradient(y) if gradient is None else gradient(y)
-        wobble = max(wobble, abs(float(M.inner(y, g, M.to_tangent(y, xi))) - analytic) / scale)
+    if gradient is None and measured_rounding(problem, x)[2]:  # only if ill-conditioned
+        nudge = 1e-10 * length_scale(problem, x)
+        for _ in range(2):
+            y = M.exp(x, nudge * unit_tangent(M, x, rng))
+            g = problem.gradient(y)
+            wobble = max(wobble, abs(float(M.inner(y, g, M.to_tangent(y, xi))) - analytic) / scale)
     return GradientCheck(
         error=abs(analytic - reference) / scale,
         noisy=bool(disagreement > AGREEMENT_TOLERANCE or wobble > GRADIENT_NOISE_TOLERANCE),
@@ -562,12 +563,13 @@ class IsometryCheck:
     off_tangent: float  # the larger off_tangent() of the two gradients
     name: str
     cost_tolerance: float = ISOMETRY_COST_TOLERANCE
+    gradient_tolerance: float = ISOMETRY_GRADIENT_TOLERANCE
 
     @property
     def failed(self) -> bool:
         return (
             self.cost_error > self.cost_tolerance
-            or self.gradient_error > ISOMETRY_GRADIENT_TOLERANCE
+            or self.gradient_error > self.gradient_tolerance
             or self.off_tangent > TANGENCY_TOLERANCE
         )
 
@@ -597,16 +599,55 @@ def isometry_check(problem: FittingProblem, x: Array, phi: Isometry) -> Isometry
     M = problem.manifold
     y = phi.point(x)
     cost, grad = problem.cost_and_gradient(x)
-    moved_cost, moved_grad = moved_problem(problem, phi).cost_and_gradient(y)
+    moved = moved_problem(problem, phi)
+    moved_cost, moved_grad = moved.cost_and_gradient(y)
     difference = M.to_tangent(y, moved_grad - phi.tangent(grad))
+    # each side is resolved only to its own rounding (the moved one may sit farther out)
+    (cost_x, grad_x, ill_x), (cost_y, grad_y, ill_y) = (
+        measured_rounding(problem, x),
+        measured_rounding(moved, y),
+    )
+    cost_noise = max(cost_rounding(problem, x), cost_rounding(moved, y), cost_x, cost_y)
+    gradient_noise = max(grad_x, grad_y) if (ill_x or ill_y) else 0.0
     return IsometryCheck(
         cost_error=abs(moved_cost - cost) / max(abs(cost), TINY),
         gradient_error=float(M.norm(y, difference))
         / max(float(M.norm(x, M.to_tangent(x, grad))), TINY),
         off_tangent=max(off_tangent(M, x, grad), off_tangent(M, y, moved_grad)),
         name=phi.name,
-        cost_tolerance=max(ISOMETRY_COST_TOLERANCE, 10 * cost_rounding(problem, x)),
+        cost_tolerance=max(ISOMETRY_COST_TOLERANCE, 10 * cost_noise),
+        gradient_tolerance=max(ISOMETRY_GRADIENT_TOLERANCE, 10 * gradient_noise),
     )
+
+
+def measured_rounding(problem: FittingProblem, x: Array) -> tuple[float, float, bool]:
+    """The cost's and the gradient's relative rounding noise at ``x``, measured, and
+    whether the problem is ill-conditioned there.
+
+    With ``x±`` a rounding step (1e-10 of the length scale) either way along a random
+    tangent: the cost noise is :math:`|F(x_+) + F(x_-) - 2F(x)|/2|F|` (first order cancels),
+    the gradient's the larger relative change of the gradient.  The problem is
+    *ill-conditioned* where the measured cost noise is over 10 times what
+    :func:`cost_rounding` expects of a well-conditioned evaluation -- e.g. a degree-2 chain
+    far out on Hⁿ, where the hyperboloid's coordinates lose digits and the chain amplifies
+    them.  Only there may a check allow for the gradient's noise: a gradient noisier than
+    its cost (as the acceleration's was at many samples) is a defect, not conditioning.
+    """
+    M = problem.manifold
+    rng = np.random.default_rng(0)
+    cost, grad = problem.cost_and_gradient(x)
+    scale = max(float(M.norm(x, M.to_tangent(x, grad))), TINY)
+    step = 1e-10 * length_scale(problem, x) * unit_tangent(M, x, rng)
+    (plus, grad_plus), (minus, grad_minus) = (
+        problem.cost_and_gradient(M.exp(x, sign * step)) for sign in (1.0, -1.0)
+    )
+    cost_noise = abs(plus + minus - 2 * cost) / (2 * max(abs(cost), TINY))
+    gradient_noise = max(
+        float(M.norm(y, M.to_tangent(y, g - grad))) / scale
+        for y, g in ((M.exp(x, step), grad_plus), (M.exp(x, -step), grad_minus))
+    )
+    ill = cost_noise > 10 * max(cost_rounding(problem, x), EPS)
+    return cost_noise, gradient_noise, ill
 
 
 # -- time changes ------------------------------------------------------------------------
