@@ -9,6 +9,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .io import write_atomically
+
 
 def _demo(args: argparse.Namespace) -> int:
     from . import Sphere, acceleration, fit, interpolate
@@ -181,22 +183,6 @@ def _read_table(path: str):
         raise UsageError(f"reading Parquet needs pyarrow ({err}): pip install pyarrow") from None
     except Exception as err:  # a table that pandas cannot read
         raise UsageError(f"cannot read {path!r}: {err}") from None
-
-
-def _write_atomically(path: str, write) -> None:
-    import os
-    import tempfile
-
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".casteljau-", suffix=os.path.splitext(path)[1])
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
 
 
 def _same_file(a: str, b: str) -> bool:
@@ -449,9 +435,9 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
         output = pd.DataFrame(columns=[*([args.id] if args.id else []), args.time, *columns])
     try:
         if _is_parquet(args.out):
-            _write_atomically(args.out, lambda p: output.to_parquet(p, index=False))
+            write_atomically(args.out, lambda f: output.to_parquet(f, index=False))
         else:
-            _write_atomically(args.out, lambda p: output.to_csv(p, index=False))
+            write_atomically(args.out, lambda f: output.to_csv(f, index=False))
     except ImportError as err:
         raise UsageError(f"writing Parquet needs pyarrow ({err}): pip install pyarrow") from None
     except OSError as err:
@@ -496,7 +482,7 @@ def _plot(args, results, data, manifold) -> None:
                 line = ax.plot(t, shown[:, k], lw=1)[0]
                 ax.plot(result.problem.t, raw[:, k], ".", color=line.get_color(), ms=3)
         fig.tight_layout()
-    _write_atomically(args.plot, lambda p: fig.savefig(p, dpi=110, format="png"))
+    write_atomically(args.plot, lambda f: fig.savefig(f, dpi=110, format="png"))
     plt.close(fig)
 
 

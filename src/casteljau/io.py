@@ -255,15 +255,21 @@ def save(obj: Any, path: str | os.PathLike) -> Path:
         for meta, control in entries:
             meta["control_points"] = control.tolist()
         payload = json.dumps(doc, allow_nan=False, ensure_ascii=False, indent=1).encode()
-        _write_atomically(path, lambda f: f.write(payload))
+        write_atomically(path, lambda f: f.write(payload))
     else:
         arrays = {f"control_points_{i}": control for i, (_, control) in enumerate(entries)}
         meta = np.array(json.dumps(doc, allow_nan=False, ensure_ascii=False))
-        _write_atomically(path, lambda f: np.savez(f, meta=meta, **arrays))
+        write_atomically(path, lambda f: np.savez(f, meta=meta, **arrays))
     return path
 
 
-def _write_atomically(path: Path, write) -> None:
+def write_atomically(path: str | Path, write) -> None:
+    """``write(f)`` into a temporary file beside ``path``, then rename it to ``path``.
+
+    ``f`` is the temporary file, open in binary mode; a reader never sees a half-written
+    ``path``, and on error nothing is left behind.
+    """
+    path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
     handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
     try:
