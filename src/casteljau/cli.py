@@ -47,7 +47,12 @@ def _demo(args: argparse.Namespace) -> int:
 def _paper(args: argparse.Namespace) -> int:
     from .experiments import reproduce
 
-    reproduce(solver=args.solver)
+    rows = reproduce(solver=args.solver)
+    if getattr(args, "figures", None):
+        from .figures import write_figures
+
+        written = write_figures(args.figures, rows=rows, solver=args.solver)
+        print(f"\nwrote {', '.join(path.name for path in written)} to {args.figures}")
     return 0
 
 
@@ -499,6 +504,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ]:
         p = sub.add_parser(name, help=text, description=text)
         p.add_argument("--solver", default="lbfgs", choices=["lbfgs", "cg", "gradient_descent"])
+        if name == "paper":
+            p.add_argument(
+                "--figures",
+                metavar="DIR",
+                help="also write the paper's Figs 7–11 as PNGs and report.md into DIR",
+            )
         p.set_defaults(func=func)
     add_fit_parser(sub)
     args = parser.parse_args(argv)
