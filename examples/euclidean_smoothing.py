@@ -68,12 +68,12 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
 
 
 def save_figure(t, data, s, ours, theirs, out: str) -> None:
-    import os
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    from casteljau.plot import save_figure
 
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(*truth(s).T, color="0.7", lw=3, label="truth")
@@ -83,9 +83,7 @@ def save_figure(t, data, s, ours, theirs, out: str) -> None:
     ax.set_aspect("equal")
     ax.legend(fontsize="small")
     fig.tight_layout()
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    save_figure(fig, out)
 
 
 if __name__ == "__main__":

@@ -89,20 +89,15 @@ def main(verbose: bool = True, out: str | None = None, path=None, season: int = 
 
 
 def save_figure(results, season, out: str) -> None:
-    import os
-
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    from casteljau.plot import plot_lonlat
+    from casteljau.plot import plot_lonlat, save_figure
 
     ax = plot_lonlat(results)
     ax.set_title(f"the {len(results)} longest tracks of {season} (dots: 6-hourly fixes)")
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    ax.figure.savefig(out, dpi=100)
-    plt.close(ax.figure)
+    save_figure(ax.figure, out)
 
 
 if __name__ == "__main__":

@@ -59,14 +59,12 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
 
 
 def save_figure(result, t_all, poles, out: str) -> None:
-    import os
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from casteljau.plot import plot_lonlat, plot_sphere
+    from casteljau.plot import plot_lonlat, plot_sphere, save_figure
 
     fig = plt.figure(figsize=(10, 4.2))
     ax = plot_lonlat({"APW path": result.curve}, ax=fig.add_subplot(1, 2, 1), data=[poles])
@@ -74,9 +72,7 @@ def save_figure(result, t_all, poles, out: str) -> None:
     ax = plot_sphere(result, ax=fig.add_subplot(1, 2, 2, projection="3d"), view=(60, 100))
     ax.set_title("on S²")
     fig.tight_layout()
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    save_figure(fig, out)
 
 
 if __name__ == "__main__":

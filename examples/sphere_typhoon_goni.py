@@ -67,23 +67,19 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
 
 
 def save_figure(result, out: str) -> None:
-    import os
-
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from casteljau.plot import plot_lonlat, plot_sphere
+    from casteljau.plot import plot_lonlat, plot_sphere, save_figure
 
     fig = plt.figure(figsize=(10, 4.2))
     plot_lonlat({"Goni 2015": result}, ax=fig.add_subplot(1, 2, 1))
     ax = plot_sphere(result, ax=fig.add_subplot(1, 2, 2, projection="3d"), view=(35, 140))
     ax.set_title("on S²: data, curve, control points")
     fig.tight_layout()
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
+    save_figure(fig, out)
 
 
 if __name__ == "__main__":

@@ -462,7 +462,7 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
 
 
 def _plot(args, results, data, manifold) -> None:
-    from .plot import _pyplot
+    from .plot import _pyplot, save_figure
 
     plt = _pyplot()
     if args.lonlat:
@@ -487,8 +487,7 @@ def _plot(args, results, data, manifold) -> None:
                 line = ax.plot(t, shown[:, k], lw=1)[0]
                 ax.plot(result.problem.t, raw[:, k], ".", color=line.get_color(), ms=3)
         fig.tight_layout()
-    write_atomically(args.plot, lambda f: fig.savefig(f, dpi=110, format="png"))
-    plt.close(fig)
+    save_figure(fig, args.plot, dpi=110)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -20,7 +20,7 @@ from . import experiments as ex
 from .baselines import tangent_space_fit
 from .fit import fit, interpolate
 from .manifolds import Euclidean, Rotations, Sphere
-from .plot import CURVE_COLOR, DATA_COLOR, plot_frames, plot_speed, plot_sphere
+from .plot import CURVE_COLOR, DATA_COLOR, plot_frames, plot_speed, plot_sphere, save_figure
 from .smoothing import fit_path
 
 FIGURES = ("fig7", "fig8", "fig9", "fig10", "fig11")
@@ -219,7 +219,7 @@ def write_figures(
     of :func:`casteljau.experiments.reproduce`, computed (silently) when not given.
     ``solver_options`` go to every fit.  Returns the paths written.
     """
-    plt = _pyplot()
+    _pyplot()  # the Agg backend, before anything is drawn
     names = FIGURES if only is None else tuple(only)
     unknown = sorted(set(names) - set(FIGURES))
     if unknown:
@@ -233,7 +233,6 @@ def write_figures(
     for name in names:
         fig = _DRAW[name](solver_options)
         path = out / f"{name}.png"
-        fig.savefig(path, dpi=DPI)
-        plt.close(fig)
+        save_figure(fig, path, dpi=DPI)
         written.append(path)
     return written

@@ -28,7 +28,7 @@ from .convert import sphere_to_lonlat
 from .curve import BezierCurve
 from .manifolds import Rotations, SpecialEuclidean, Sphere
 
-__all__ = ["plot_frames", "plot_lonlat", "plot_speed", "plot_sphere"]
+__all__ = ["plot_frames", "plot_lonlat", "plot_speed", "plot_sphere", "save_figure"]
 
 #: Colours in the spirit of the paper: data and junctions cyan, inner control points
 #: green, tangents and the fitted curve blue.
@@ -47,6 +47,19 @@ def _pyplot():
             "casteljau.plot needs matplotlib, an optional dependency: pip install casteljau[plot]"
         ) from err
     return plt
+
+
+def save_figure(fig, path, dpi: int = 100) -> None:
+    """Write ``fig`` as a PNG to ``path`` (folders created, written atomically), then close it."""
+    import os
+
+    from .io import write_atomically
+
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    try:
+        write_atomically(path, lambda f: fig.savefig(f, dpi=dpi, format="png"))
+    finally:
+        _pyplot().close(fig)
 
 
 def _unpack(obj: Any) -> tuple[BezierCurve, np.ndarray | None, np.ndarray | None]:
