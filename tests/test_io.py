@@ -151,3 +151,15 @@ def test_unknown_manifold_class_cannot_be_saved(tmp_path):
     with pytest.raises(ValueError, match=r"only the manifolds of casteljau.manifolds"):
         casteljau.save(curve, tmp_path / "c.json")
     assert not (tmp_path / "c.json").exists()
+
+
+def test_saved_files_get_the_usual_permissions(tmp_path):
+    """The atomic writer's temporary file is private; the saved file must not stay so."""
+    import os
+
+    curve = casteljau.fit(casteljau.Sphere(2), [[0, 0, 1.0], [0, 1.0, 0], [1.0, 0, 0]]).curve
+    path = tmp_path / "curve.json"
+    casteljau.save(curve, path)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert os.stat(path).st_mode & 0o777 == 0o666 & ~umask

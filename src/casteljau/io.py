@@ -275,6 +275,10 @@ def write_atomically(path: str | Path, write) -> None:
     try:
         with os.fdopen(handle, "wb") as f:
             write(f)
+        # mkstemp makes the file private (0600); give it the permissions open() would
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary, 0o666 & ~umask)
         os.replace(temporary, path)
     except BaseException:
         try:
