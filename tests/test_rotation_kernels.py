@@ -114,3 +114,164 @@ def test_paper_experiment_unchanged_without_numba(monkeypatch):
     np.testing.assert_allclose(
         with_kernels.curve.control_points, without.curve.control_points, atol=1e-6
     )
+
+
+# -- the fused quaternion passes: the De Casteljau tree and the discrete acceleration --
+
+
+def chain(kind: str, shape, rng):
+    """Rotations along the last axis of ``shape``, consecutive ones at random angles or at
+    angles near 0 or near π."""
+    x = SO3.random_point(rng, shape)
+    if kind == "random":
+        return x
+    axis = rng.standard_normal((*shape, 3))
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    angle = 1e-9 if kind == "identity" else np.pi - 1e-7
+    steps = SO3._expm(_hat(angle * axis))
+    for j in range(1, shape[-1]):
+        x[..., j, :, :] = x[..., j - 1, :, :] @ steps[..., j, :, :]
+    return x
+
+
+def generic_bezier(monkeypatch, control, segment, u, cotangent):
+    """Points and backward pass of ``bezier_with_adjoint``: fused, then the generic NumPy path."""
+    from casteljau.curve import bezier_with_adjoint
+
+    def run():
+        points, backward = bezier_with_adjoint(SO3, control, segment, u)
+        return points, backward(cotangent)
+
+    return both(monkeypatch, run)
+
+
+@pytest.mark.parametrize("degree", [2, 3, 5])
+@pytest.mark.parametrize("kind", ["random", "identity", "near_pi"])
+def test_fused_bezier_matches_generic(degree, kind, monkeypatch):
+    rng = np.random.default_rng(degree)
+    n_segments, count = 5, 300
+    control = chain(kind, (n_segments, degree + 1), rng)
+    segment = rng.integers(0, n_segments, count)
+    u = rng.uniform(-0.5, 1.5, count)  # extrapolation too
+    u[:3] = 0.0, 1.0, 0.5
+    cotangent = SO3.to_tangent(None, rng.standard_normal((count, 3, 3)))
+    assert SO3.fused_bezier(control, segment, u) is not None
+    (points, grad), (points_np, grad_np) = generic_bezier(
+        monkeypatch, control, segment, u, cotangent
+    )
+    assert grad.shape == control.shape
+    np.testing.assert_allclose(points, points_np, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(grad, grad_np, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(grad, -np.swapaxes(grad, -1, -2), atol=0)  # skew
+    SO3.check_point(points, atol=1e-13)
+
+
+def test_fused_bezier_raises_at_angle_pi():
+    rng = np.random.default_rng(0)
+    control = SO3.random_point(rng, (3, 4))
+    control[1, 2] = control[1, 1] @ np.diag([1.0, -1.0, -1.0])
+    segment = np.repeat(np.arange(3), 40)
+    u = np.tile(np.linspace(0, 1, 40), 3)
+    with pytest.raises(ValueError, match="angle of π"):
+        SO3.fused_bezier(control, segment, u)
+
+
+def test_fused_paths_leave_small_batches_and_other_n_to_the_generic_path(monkeypatch):
+    rng = np.random.default_rng(0)
+    control = SO3.random_point(rng, (2, 4))
+    few = kernels.MIN_FUSED - 1
+    assert SO3.fused_bezier(control, np.zeros(few, int), np.zeros(few)) is None
+    assert SO3.fused_second_differences(SO3.random_point(rng, few), 0.1, True) is None
+    so4 = Rotations(4)
+    many = 2 * kernels.MIN_FUSED
+    control4 = so4.random_point(rng, (2, 4))
+    assert so4.fused_bezier(control4, np.zeros(many, int), np.zeros(many)) is None
+    assert so4.fused_second_differences(so4.random_point(rng, many), 0.1, True) is None
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    assert SO3.fused_bezier(control, np.zeros(many, int), np.zeros(many)) is None
+    assert SO3.fused_second_differences(SO3.random_point(rng, many), 0.1, True) is None
+
+
+def curve_points(kind: str, count: int, rng):
+    """Equispaced points of a smooth curve with noise, random points, or one point repeated."""
+    if kind == "random":
+        return SO3.random_point(rng, count)
+    base = SO3.random_point(rng)
+    if kind == "constant":
+        return np.broadcast_to(base, (count, 3, 3)).copy()
+    s = np.linspace(0.0, 1.0, count)[:, None]
+    path = _hat(np.concatenate([np.sin(3 * s), np.cos(2 * s), s * s], axis=-1))
+    noise = _hat(1e-3 * rng.standard_normal((count, 3)))
+    return base @ SO3._expm(path) @ SO3._expm(noise)
+
+
+@pytest.mark.parametrize("kind", ["smooth", "random", "constant"])
+def test_fused_second_differences_match_generic(kind, monkeypatch):
+    from casteljau.objective import second_differences
+
+    rng = np.random.default_rng(3)
+    points = curve_points(kind, 400, rng)
+    step = 1.0 / 399
+    assert SO3.fused_second_differences(points, step, False) is not None
+
+    def run():
+        return second_differences(SO3, points, step, True), second_differences(SO3, points, step)
+
+    ((value, grad), (alone, none)), ((value_np, grad_np), _) = both(monkeypatch, run)
+    assert none is None and alone == value
+    # rounding of the residuals (absolute, ~ε) where they vanish, as for constant points
+    floor = len(points) * 1e-30 / step**3
+    assert value == pytest.approx(value_np, rel=1e-12, abs=floor)
+    # ... and in the gradient times its 2/Δs³ (~1e-8 here for constant points)
+    atol = 1e-12 * np.max(np.abs(grad_np)) + 1e-15 * 2.0 / step**3
+    np.testing.assert_allclose(grad, grad_np, rtol=0, atol=atol)
+    np.testing.assert_allclose(grad, -np.swapaxes(grad, -1, -2), atol=0)  # skew
+
+
+def test_fused_second_differences_raise_at_angle_pi():
+    rng = np.random.default_rng(4)
+    points = curve_points("smooth", 200, rng)
+    flip = np.diag([1.0, -1.0, -1.0])
+    midpoint = points.copy()
+    midpoint[102] = midpoint[100] @ flip  # the geodesic from B_100 to B_102
+    residual = points.copy()
+    residual[99] = residual[101] = np.eye(3)
+    residual[100] = flip  # the midpoint of B_99 and B_101 is π from B_100
+    for bad in (midpoint, residual):
+        for gradient in (False, True):
+            with pytest.raises(ValueError, match="angle of π"):
+                SO3.fused_second_differences(bad, 0.01, gradient)
+
+
+@pytest.mark.parametrize("samples", [201, 1601])
+def test_objective_gradient_with_the_fused_passes(samples, monkeypatch):
+    """Cost and gradient of a fit through the fused passes: as the generic path's, and as
+    finite differences at two step sizes."""
+    from casteljau import FittingProblem
+
+    rng = np.random.default_rng(samples)
+    m = 8
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, m - 1))])
+    data = chain("random", (m,), rng)
+    data = data[0] @ SO3._expm(_hat(0.3 * np.cumsum(rng.standard_normal((m, 3)), axis=0)))
+    problem = FittingProblem(SO3, data, t, lam=5.0, degree=3, samples=samples)
+    x = problem.initial_point()
+    x = SO3.exp(x, 0.1 * SO3.random_tangent(x, rng))
+    calls = []
+    for name in ("bezier", "second_differences"):
+        original = getattr(kernels, name)
+        monkeypatch.setattr(kernels, name, lambda *a, f=original, n=name: calls.append(n) or f(*a))
+    (cost, grad), (cost_np, grad_np) = both(monkeypatch, lambda: problem.cost_and_gradient(x))
+    assert set(calls) == {"bezier", "second_differences"}
+    assert cost == pytest.approx(cost_np, rel=1e-12)
+    np.testing.assert_allclose(grad, grad_np, rtol=0, atol=1e-10 * np.max(np.abs(grad_np)))
+    xi = SO3.random_tangent(x, rng)
+    xi /= np.sqrt(np.sum(SO3.inner(x, xi, xi)))
+    analytic = float(np.sum(SO3.inner(x, grad, xi)))
+    errors = []
+    for eps in (1e-4, 1e-5):
+        numeric = (problem.cost(SO3.exp(x, eps * xi)) - problem.cost(SO3.exp(x, -eps * xi))) / (
+            2 * eps
+        )
+        errors.append(abs(analytic - numeric) / abs(numeric))
+    assert max(errors) < 1e-6, errors

@@ -98,3 +98,38 @@ def test_fused_second_differences_raise_on_antipodal_points():
     points[11] = -points[9]
     with pytest.raises(ValueError, match="antipodal"):
         second_differences(S, points, 0.01, gradient=True)
+
+
+@pytest.mark.parametrize("dim", [2, 4])
+@pytest.mark.parametrize("degree", [1, 2, 3, 5])
+def test_fused_bezier_matches_the_tree_level_by_level(dim, degree, monkeypatch):
+    from casteljau.curve import bezier_with_adjoint
+
+    rng = np.random.default_rng(10 * dim + degree)
+    S = Sphere(dim)
+    centres = S.random_point(rng, (9, 1))
+    spread = rng.uniform(0.01, 0.8)
+    control = S.project(centres + spread * rng.standard_normal((9, degree + 1, dim + 1)))
+    control[2, 1] = control[2, 0]  # a zero-length geodesic: the series branch
+    segment = rng.integers(0, 8, 700)  # the last segment is never evaluated
+    u = rng.uniform(-0.3, 1.3, 700)  # extrapolation too, as the C¹ map does
+    cotangent = rng.standard_normal((700, dim + 1))
+    points, backward = S.fused_bezier(control, segment, u)
+    grad = backward(cotangent)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    assert S.fused_bezier(control, segment, u) is None
+    points_np, backward_np = bezier_with_adjoint(S, control, segment, u)
+    grad_np = backward_np(cotangent)
+    np.testing.assert_allclose(points, points_np, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(grad, grad_np, rtol=0, atol=1e-11 * np.abs(grad_np).max())
+    # segments that no evaluation touches get no gradient at all
+    assert np.all(grad[8] == 0.0) and np.all(grad[:8] != 0.0)
+
+
+def test_fused_bezier_raises_on_antipodal_control_points():
+    S = Sphere(2)
+    rng = np.random.default_rng(4)
+    control = S.random_point(rng, (3, 4))
+    control[1, 2] = -control[1, 1]
+    with pytest.raises(ValueError, match="antipodal"):
+        S.fused_bezier(control, np.arange(60) % 3, np.linspace(0, 1, 60))

@@ -8,7 +8,7 @@ control points through the adjoint differentials of every geodesic in it.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -82,6 +82,38 @@ def de_casteljau_adjoint(
         w[-1] = 0.0
         w[1:] += w_end
     return w
+
+
+def bezier_with_adjoint(
+    manifold: Manifold,
+    control: Array,
+    segment: Array,
+    u: Array,
+    segment_sum: Callable[[], sparse.csr_matrix] | None = None,
+):
+    """Points of a composite curve at many sites, and the backward pass to its control points.
+
+    ``control`` ``(n_segments, K + 1, *point_shape)``; ``segment`` and ``u`` ``(S,)`` (from
+    :func:`locate`); ``segment_sum`` a function that returns the matrix of
+    :func:`segment_sum_matrix` (called only by the level-by-level backward pass; built here
+    when not given).  Returns ``(points, backward)``: ``points`` ``(S, *point_shape)`` and
+    ``backward(cotangent)``, the gradient ``(n_segments, K + 1, *point_shape)`` with respect
+    to ``control`` of a cotangent ``(S, *point_shape)`` at the points.  The manifold's
+    compiled tree where it has one (:meth:`~casteljau.manifolds.Manifold.fused_bezier`),
+    else :func:`de_casteljau` and :func:`de_casteljau_adjoint` level by level.
+    """
+    fused = manifold.fused_bezier(control, segment, u)
+    if fused is not None:
+        return fused
+    levels, tapes = de_casteljau(manifold, gather_control(control, segment), u)
+
+    def backward(cotangent: Array) -> Array:
+        grad_tree = de_casteljau_adjoint(manifold, levels, u, cotangent, tapes)  # (K+1, S, ...)
+        per_evaluation = np.moveaxis(grad_tree, 0, 1).reshape(len(u), -1)
+        summed = segment_sum() if segment_sum else segment_sum_matrix(segment, control.shape[0])
+        return (summed @ per_evaluation).reshape(control.shape)
+
+    return levels[-1][0], backward
 
 
 def bernstein(degree: int, u: ArrayLike) -> Array:
@@ -252,8 +284,7 @@ class BezierCurve(TimedCurve):
     def _evaluate(self, relative: Array) -> Array:
         """Points at times relative to ``origin``, shape ``(S,)``, unchecked."""
         segment, u = locate(self.knots, relative)
-        levels, _ = de_casteljau(self.manifold, gather_control(self.control_points, segment), u)
-        return levels[-1][0]
+        return bezier_with_adjoint(self.manifold, self.control_points, segment, u)[0]
 
     def junctions(self) -> Array:
         """The junction points :math:`p_0, \\dots, p_n`, shape ``(n + 1, *point_shape)``."""

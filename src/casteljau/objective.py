@@ -33,9 +33,7 @@ from numpy.typing import ArrayLike
 from .curve import (
     BezierCurve,
     C1Layout,
-    de_casteljau,
-    de_casteljau_adjoint,
-    gather_control,
+    bezier_with_adjoint,
     locate,
     segment_sum_matrix,
 )
@@ -269,15 +267,14 @@ class FittingProblem:
     # -- where the curve is evaluated ------------------------------------------------
 
     @cached_property
-    def _sites(self) -> tuple[Array, Array, object]:
-        """Segment and local time of every evaluation (the samples, then the data times),
-        and the sparse map that sums per-evaluation cotangents into segments: fixed by the
-        times alone, so located once (and again after unpickling, see ``__getstate__``)."""
+    def _sites(self) -> tuple[Array, Array]:
+        """Segment and local time of every evaluation (the samples, then the data times):
+        fixed by the times alone, so located once (and again after unpickling, see
+        ``__getstate__``)."""
         times = sample_times(self.layout.knots, self.samples)
         if not self.interpolation:
             times = np.concatenate([times, self._t])
-        segment, u = locate(self.layout.knots, times)
-        return segment, u, segment_sum_matrix(segment, self.layout.n_segments)
+        return locate(self.layout.knots, times)
 
     @property
     def _segment(self) -> Array:
@@ -287,16 +284,18 @@ class FittingProblem:
     def _u(self) -> Array:
         return self._sites[1]
 
-    @property
+    @cached_property
     def _segment_sum(self):
-        return self._sites[2]
+        """The sparse map that sums per-evaluation cotangents into segments (built when the
+        level-by-level backward pass first needs it: compiled trees sum as they go)."""
+        return segment_sum_matrix(self._segment, self.layout.n_segments)
 
     def __getstate__(self) -> dict:
         # What the times determine is rebuilt when needed: a pickled problem (every
         # FitResult holds one, and fit_many sends results between processes) keeps only
         # its inputs, about a fifth of the bytes.
         state = self.__dict__.copy()
-        for derived in ("_sites", "_flat", "_last_parts"):
+        for derived in ("_sites", "_segment_sum", "_flat", "_last_parts"):
             state.pop(derived, None)
         return state
 
@@ -420,8 +419,9 @@ class FittingProblem:
         self._last_parts = None
         control = self.control_points(x)
         self._check_off_cut_locus(control[:, :-1], control[:, 1:], "consecutive control points")
-        levels, tapes = de_casteljau(self.base, gather_control(control, self._segment), self._u)
-        points = levels[-1][0]
+        points, backward = bezier_with_adjoint(
+            self.base, control, self._segment, self._u, lambda: self._segment_sum
+        )
         samples = points[: self.samples]
         acc, acc_gradient = second_differences(self.base, samples, self.sample_step, gradient)
         if self.interpolation:
@@ -440,7 +440,7 @@ class FittingProblem:
             )
         # the parts of the last point evaluated: ``parts`` of a solver's result is free
         self._last_parts = (np.array(x), acc, data_term)
-        return control, (levels, tapes), points, acc_gradient, data_log, acc, data_term
+        return control, backward, points, acc_gradient, data_log, acc, data_term
 
     def _check_off_cut_locus(self, a, b, what: str) -> None:
         # At the cut locus the logarithms jump and the cost is not smooth; a solver that
@@ -512,7 +512,7 @@ class FittingProblem:
 
     def _cost_and_gradient_unchecked(self, x: ArrayLike) -> tuple[float, Array]:
         x = np.asarray(x, dtype=float)
-        control, (levels, tapes), points, acc_gradient, data_log, acc, data_term = self._forward(
+        control, backward, points, acc_gradient, data_log, acc, data_term = self._forward(
             x, gradient=True
         )
         M = self.base
@@ -522,11 +522,7 @@ class FittingProblem:
             if data_log is not None:
                 # ∇ ½λw d(B, d)² = -λ w log_B d
                 grad_points[self.samples :] = -M.expand(self.lam * self.weights) * data_log
-            grad_tree = de_casteljau_adjoint(M, levels, self._u, grad_points, tapes)
-            per_evaluation = np.moveaxis(grad_tree, 0, 1).reshape(len(self._u), -1)  # (S, ...)
-            grad_control = (self._segment_sum @ per_evaluation).reshape(
-                (self.layout.n_segments, *grad_tree.shape[0:1], *grad_tree.shape[2:])
-            )
+            grad_control = backward(grad_points)  # (n_segments, K + 1, ...)
             grad = self.layout.adjoint(M, control, grad_control)
             # Sums of many large cotangents leave rounding normal to the manifold (in the
             # ambient coordinates); the Riemannian gradient is the tangent part.

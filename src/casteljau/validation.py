@@ -12,6 +12,7 @@ curve keep, so that editing the caller's arrays afterwards changes nothing.
 from __future__ import annotations
 
 import difflib
+import functools
 import inspect
 import math
 import numbers
@@ -183,14 +184,14 @@ def check_keywords(
     accepted names (``difflib.get_close_matches``), or the entry of ``hints``.
     """
     accepted = set(accepted)
-    own = [
-        p.name
-        for p in inspect.signature(function).parameters.values()
-        if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)
-    ]
     for key in options:
         if key in accepted:
             continue
+        own = [  # read only for the message: a signature costs more than a small fit's step
+            p.name
+            for p in inspect.signature(function).parameters.values()
+            if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)
+        ]
         if hints and key in hints:
             match = [hints[key]]
         else:
@@ -199,7 +200,8 @@ def check_keywords(
         raise TypeError(f"unknown keyword argument {key!r} to {function.__name__}{hint}")
 
 
-def solver_option_names() -> set[str]:
+@functools.cache
+def solver_option_names() -> frozenset[str]:
     """The keyword options of :func:`casteljau.solvers.minimize` and of its methods.
 
     Read from ``minimize``'s signature (its keyword-only parameters) and the
@@ -211,7 +213,7 @@ def solver_option_names() -> set[str]:
     names = {p.name for p in parameters if p.kind is p.KEYWORD_ONLY}
     for method in solvers._METHOD_CLASSES.values():
         names |= set(method.options)
-    return names
+    return frozenset(names)
 
 
 # -- the fitting problem's parameters ------------------------------------------------

@@ -7,6 +7,14 @@ inner dimensions, here one fused loop per row.  The formulas are exactly those o
 and :func:`_log_vector3` (tests compare them).  Without numba, or with the environment
 variable ``CASTELJAU_NUMBA=0``, :data:`AVAILABLE` is false and the rotations use NumPy
 alone.
+
+The two whole passes of a fit, the De Casteljau tree of every evaluation with its adjoint
+(:func:`bezier`) and the discrete acceleration with its gradient
+(:func:`second_differences`), compute internally in unit quaternions: a product is 16
+flops instead of 27 for 3×3 matrices, a geodesic takes 3 transcendental calls instead of
+5, and a point is 4 doubles instead of 9.  Rotations enter and leave as matrices, tangent
+vectors as axis vectors of the left-trivialised skew matrices (the metric ½tr(XᵀY) is
+their dot product), and the adjoint formulas are those of :func:`adjoint_kernel`.
 """
 
 from __future__ import annotations
@@ -18,6 +26,9 @@ from ._compiled import numba, rows
 AVAILABLE = numba is not None
 #: Batches (of rotations) smaller than this stay in NumPy (the call overhead would dominate).
 MIN_BATCH = 8
+#: Fewer evaluations (resp. curve points) than this leave the fused passes to the generic
+#: composition of the maps.
+MIN_FUSED = 64
 
 if AVAILABLE:
 
@@ -216,6 +227,288 @@ if AVAILABLE:
         out[b, 2, 1], out[b, 0, 2], out[b, 1, 0] = a0, a1, a2
         out[b, 1, 2], out[b, 2, 0], out[b, 0, 1] = -a0, -a1, -a2
 
+    # -- the fused passes, in unit quaternions q = (w, x, y, z) ----------------------
+    #
+    # A rotation by θ about the unit axis a is q = (cos θ/2, sin θ/2 · a) (or -q), and
+    # R(p ⊗ q) = R(p) R(q).  The rotation from p to q, pᵀq, is r = p̄ ⊗ q; with the sign
+    # chosen so that r_w ≥ 0 its angle is θ = 2 atan2(|r_vec|, r_w) ∈ [0, π], accurate at
+    # every angle (no separate branch near π as in ``_log_row``), and the axis vector of
+    # log(pᵀq) is v = θ r_vec/|r_vec|.  The geodesic is p ⊗ (cos tθ/2, sin tθ/2 · a).
+
+    @numba.njit(cache=True)
+    def _to_quaternions(m, q):  # pragma: no cover - compiled
+        """Unit quaternions of the rotation matrices ``m`` ``(rows, 3, 3)`` into ``q``.
+
+        Shepperd's method: of 4w² = 1 + tr, 4x² = 1 + 2m₀₀ - tr, ... the largest is taken
+        from the diagonal (it is at least 1/4, so the division is well conditioned), the
+        other three components from sums and differences of off-diagonal pairs.
+        """
+        for b in range(m.shape[0]):
+            m00, m11, m22 = m[b, 0, 0], m[b, 1, 1], m[b, 2, 2]
+            trace = m00 + m11 + m22
+            if trace >= m00 and trace >= m11 and trace >= m22:
+                root = np.sqrt(1.0 + trace)  # 2|w|
+                f = 0.5 / root
+                w = 0.5 * root
+                x = (m[b, 2, 1] - m[b, 1, 2]) * f
+                y = (m[b, 0, 2] - m[b, 2, 0]) * f
+                z = (m[b, 1, 0] - m[b, 0, 1]) * f
+            elif m00 >= m11 and m00 >= m22:
+                root = np.sqrt(1.0 + m00 - m11 - m22)  # 2|x|
+                f = 0.5 / root
+                x = 0.5 * root
+                w = (m[b, 2, 1] - m[b, 1, 2]) * f
+                y = (m[b, 0, 1] + m[b, 1, 0]) * f
+                z = (m[b, 0, 2] + m[b, 2, 0]) * f
+            elif m11 >= m22:
+                root = np.sqrt(1.0 - m00 + m11 - m22)  # 2|y|
+                f = 0.5 / root
+                y = 0.5 * root
+                w = (m[b, 0, 2] - m[b, 2, 0]) * f
+                x = (m[b, 0, 1] + m[b, 1, 0]) * f
+                z = (m[b, 1, 2] + m[b, 2, 1]) * f
+            else:
+                root = np.sqrt(1.0 - m00 - m11 + m22)  # 2|z|
+                f = 0.5 / root
+                z = 0.5 * root
+                w = (m[b, 1, 0] - m[b, 0, 1]) * f
+                x = (m[b, 0, 2] + m[b, 2, 0]) * f
+                y = (m[b, 1, 2] + m[b, 2, 1]) * f
+            scale = 1.0 / np.sqrt(w * w + x * x + y * y + z * z)
+            q[b, 0], q[b, 1], q[b, 2], q[b, 3] = w * scale, x * scale, y * scale, z * scale
+
+    @numba.njit(cache=True)
+    def bezier_kernel(control, segment, u, points, tape):  # pragma: no cover - compiled
+        """The De Casteljau tree of every evaluation, in quaternions; its tape for the adjoint.
+
+        ``control`` ``(n_segments, K + 1, 3, 3)``; evaluation ``b`` is segment
+        ``segment[b]`` at ``u[b]``.  The levels are rebuilt in place in one row of ``K + 1``
+        quaternions (node ``i`` of a level overwrites node ``i`` of the one before, which
+        no later geodesic of the level reads); ``points[b]`` gets the root as a matrix.
+        ``tape[b, g]`` (geodesic ``g``: the rows of the tree from the bottom, left to
+        right) gets what the adjoint of ``adjoint_kernel`` needs, folded into nine numbers
+        ``(v, px, ax, cx, py, ay, cy)`` with
+
+            w_x = px ω + ax (v·ω) v + cx v × ω,     w_y = py ω + ay (v·ω) v - cy v × ω,
+
+        ``px = r_x cos(tθ/2)``, ``cx = r_x sin(tθ/2)/θ``, ``ax = (1 - t - px)/θ²``, and
+        ``py = r_y cos((1-t)θ/2)``, ``cy = r_y sin((1-t)θ/2)/θ``, ``ay = (t - py)/θ²``,
+        ``r_x = sin((1-t)θ/2)/sin(θ/2)``, ``r_y = sin(tθ/2)/sin(θ/2)``: the split of ω
+        into its part along v (weights 1 - t, t) and the rest, written once per geodesic
+        instead of once per backward pass.  Returns the number of angles π.
+        """
+        n_segments, count = control.shape[0], control.shape[1]
+        quat = np.empty((n_segments * count, 4))
+        _to_quaternions(control.reshape(n_segments * count, 3, 3), quat)
+        node = np.empty((count, 4))
+        failed = 0
+        for b in range(u.shape[0]):
+            first = segment[b] * count
+            for i in range(count):
+                for k in range(4):
+                    node[i, k] = quat[first + i, k]
+            tb = u[b]
+            sb = 1.0 - tb
+            g = 0
+            for level in range(count - 1, 0, -1):
+                for i in range(level):
+                    aw, ax, ay, az = node[i, 0], node[i, 1], node[i, 2], node[i, 3]
+                    bw, bx, by, bz = node[i + 1, 0], node[i + 1, 1], node[i + 1, 2], node[i + 1, 3]
+                    # r = ā ⊗ b, the rotation from a to b, on the hemisphere r_w ≥ 0
+                    rw = aw * bw + ax * bx + ay * by + az * bz
+                    rx = aw * bx - ax * bw - ay * bz + az * by
+                    ry = aw * by + ax * bz - ay * bw - az * bx
+                    rz = aw * bz - ax * by + ay * bx - az * bw
+                    if rw < 0.0:
+                        rw, rx, ry, rz = -rw, -rx, -ry, -rz
+                    n2 = rx * rx + ry * ry + rz * rz
+                    nv = np.sqrt(n2)
+                    norm2 = rw * rw + n2
+                    norm = np.sqrt(norm2)
+                    # sin θ < 1e-12 and cos θ < 0, as in _log_row
+                    if 2.0 * rw * nv < 1e-12 * norm2 and rw * rw < n2:
+                        failed += 1
+                    half = np.arctan2(nv, rw)  # θ/2
+                    theta = 2.0 * half
+                    cos_th = np.cos(tb * half)
+                    sin_th = np.sin(tb * half)
+                    sin_h = nv / norm
+                    cos_h = rw / norm
+                    r_y = _half_sin_ratio(tb, theta, sin_th, sin_h)
+                    # the step (cos tθ/2, sin tθ/2 · a), a = r_vec/|r_vec|, and a ⊗ step
+                    k = r_y / norm
+                    sw, sx, sy, sz = cos_th, k * rx, k * ry, k * rz
+                    node[i, 0] = aw * sw - ax * sx - ay * sy - az * sz
+                    node[i, 1] = aw * sx + ax * sw + ay * sz - az * sy
+                    node[i, 2] = aw * sy - ax * sz + ay * sw + az * sx
+                    node[i, 3] = aw * sz + ax * sy - ay * sx + az * sw
+                    # the adjoint's coefficients (adjoint_kernel's, folded)
+                    sin_sh = sin_h * cos_th - cos_h * sin_th  # sin((1 - t)θ/2)
+                    cos_sh = cos_h * cos_th + sin_h * sin_th  # cos((1 - t)θ/2)
+                    r_x = _half_sin_ratio(sb, theta, sin_sh, sin_h)
+                    px = r_x * cos_th
+                    py = r_y * cos_sh
+                    d2 = theta * theta
+                    inverse = 1.0 / d2 if d2 > 0.0 else 1.0
+                    ratio = theta / nv if nv > 0.0 else 0.0
+                    tape[b, g, 0] = ratio * rx
+                    tape[b, g, 1] = ratio * ry
+                    tape[b, g, 2] = ratio * rz
+                    tape[b, g, 3] = px
+                    tape[b, g, 4] = (sb - px) * inverse
+                    tape[b, g, 5] = r_x * _half_sinc(tb, theta, sin_th)
+                    tape[b, g, 6] = py
+                    tape[b, g, 7] = (tb - py) * inverse
+                    tape[b, g, 8] = r_y * _half_sinc(sb, theta, sin_sh)
+                    g += 1
+            # the root as a matrix (2/|q|²: orthogonal even where |q| drifted from 1)
+            w, x, y, z = node[0, 0], node[0, 1], node[0, 2], node[0, 3]
+            f = 2.0 / (w * w + x * x + y * y + z * z)
+            points[b, 0, 0] = 1.0 - f * (y * y + z * z)
+            points[b, 1, 1] = 1.0 - f * (x * x + z * z)
+            points[b, 2, 2] = 1.0 - f * (x * x + y * y)
+            points[b, 0, 1] = f * (x * y - w * z)
+            points[b, 1, 0] = f * (x * y + w * z)
+            points[b, 0, 2] = f * (x * z + w * y)
+            points[b, 2, 0] = f * (x * z - w * y)
+            points[b, 1, 2] = f * (y * z - w * x)
+            points[b, 2, 1] = f * (y * z + w * x)
+        return failed
+
+    @numba.njit(cache=True)
+    def bezier_adjoint_kernel(cotangent, segment, tape, total, grad):  # pragma: no cover
+        """The backward pass of ``bezier_kernel``'s trees, summed by segment.
+
+        Evaluation by evaluation, from the root down: the cotangents of a row of the tree
+        live in one row of ``K + 1`` axis vectors, updated in place from the right
+        (geodesic ``i`` sends its cotangent to nodes ``i`` and ``i + 1`` of the row
+        below; node ``i + 1`` is done with by then), so node ``i`` gets ``w_x`` of
+        geodesic ``i`` plus ``w_y`` of geodesic ``i - 1``, as in ``de_casteljau_adjoint``.
+        The control points' axis vectors are summed into ``total``
+        ``(n_segments, K + 1, 3)`` in the order of the evaluations (as the segment-sum
+        matrix does), and ``grad`` gets them as skew matrices.
+        """
+        count = total.shape[1]
+        geodesics = tape.shape[1]
+        w = np.empty((count, 3))
+        total[:] = 0.0
+        for b in range(cotangent.shape[0]):
+            w[0, 0] = 0.5 * (cotangent[b, 2, 1] - cotangent[b, 1, 2])
+            w[0, 1] = 0.5 * (cotangent[b, 0, 2] - cotangent[b, 2, 0])
+            w[0, 2] = 0.5 * (cotangent[b, 1, 0] - cotangent[b, 0, 1])
+            for level in range(1, count):
+                first = geodesics - level * (level + 1) // 2  # the row's first geodesic
+                w[level, 0] = w[level, 1] = w[level, 2] = 0.0
+                for i in range(level - 1, -1, -1):
+                    g = first + i
+                    v0, v1, v2 = tape[b, g, 0], tape[b, g, 1], tape[b, g, 2]
+                    o0, o1, o2 = w[i, 0], w[i, 1], w[i, 2]
+                    dot = v0 * o0 + v1 * o1 + v2 * o2
+                    cr0 = v1 * o2 - v2 * o1
+                    cr1 = v2 * o0 - v0 * o2
+                    cr2 = v0 * o1 - v1 * o0
+                    px, ax, cx = tape[b, g, 3], tape[b, g, 4] * dot, tape[b, g, 5]
+                    py, ay, cy = tape[b, g, 6], tape[b, g, 7] * dot, tape[b, g, 8]
+                    w[i + 1, 0] += py * o0 + ay * v0 - cy * cr0
+                    w[i + 1, 1] += py * o1 + ay * v1 - cy * cr1
+                    w[i + 1, 2] += py * o2 + ay * v2 - cy * cr2
+                    w[i, 0] = px * o0 + ax * v0 + cx * cr0
+                    w[i, 1] = px * o1 + ax * v1 + cx * cr1
+                    w[i, 2] = px * o2 + ax * v2 + cx * cr2
+            s = segment[b]
+            for i in range(count):
+                for k in range(3):
+                    total[s, i, k] += w[i, k]
+        for s in range(total.shape[0]):
+            for i in range(count):
+                a0, a1, a2 = total[s, i, 0], total[s, i, 1], total[s, i, 2]
+                grad[s, i, 0, 0] = grad[s, i, 1, 1] = grad[s, i, 2, 2] = 0.0
+                grad[s, i, 2, 1], grad[s, i, 0, 2], grad[s, i, 1, 0] = a0, a1, a2
+                grad[s, i, 1, 2], grad[s, i, 2, 0], grad[s, i, 0, 1] = -a0, -a1, -a2
+
+    @numba.njit(cache=True)
+    def second_differences_kernel(points, scale, grad, parts):  # pragma: no cover - compiled
+        """The discrete acceleration's sum of squares and (if ``grad``) its gradient, fused.
+
+        Row by row the objective's generic formulas, in quaternions: the midpoint
+        ``g(1/2; B_{j-1}, B_{j+1})`` is ``q_{j-1} ⊗ (|r| + r)/‖|r| + r‖`` (r the rotation
+        between them, r_w ≥ 0: the half-way quaternion, no transcendental call), the
+        residual ``e_j = log(B_jᵀ mid)`` one ``atan2``.  The midpoint's cotangent is
+        ``ω = scale·e_j`` (transport along the residual's own geodesic leaves its
+        left-trivialised axis vector unchanged), and ``adjoint_kernel`` at t = 1/2 is
+        ``ω/2 ± tan(θ/4)/2 · a × ω``, with ``tan(θ/4) a = r_vec/(|r| + r_w)``.  ``grad``
+        (``(N, 3, 3)``, or empty for the value alone) gets ``-ω`` at ``B_j`` plus the two
+        adjoints, summed in the generic path's order (``parts`` holds the three terms as
+        axis vectors).  Returns ``(sum of squared residuals, angles π)``.
+        """
+        rows = points.shape[0]
+        gradient = grad.shape[0] > 0
+        quat = np.empty((rows, 4))
+        _to_quaternions(points, quat)
+        total = 0.0
+        failed = 0
+        for j in range(1, rows - 1):
+            aw, ax, ay, az = quat[j - 1, 0], quat[j - 1, 1], quat[j - 1, 2], quat[j - 1, 3]
+            bw, bx, by, bz = quat[j + 1, 0], quat[j + 1, 1], quat[j + 1, 2], quat[j + 1, 3]
+            rw = aw * bw + ax * bx + ay * by + az * bz
+            rx = aw * bx - ax * bw - ay * bz + az * by
+            ry = aw * by + ax * bz - ay * bw - az * bx
+            rz = aw * bz - ax * by + ay * bx - az * bw
+            if rw < 0.0:
+                rw, rx, ry, rz = -rw, -rx, -ry, -rz
+            n2 = rx * rx + ry * ry + rz * rz
+            norm2 = rw * rw + n2
+            if 2.0 * rw * np.sqrt(n2) < 1e-12 * norm2 and rw * rw < n2:
+                failed += 1  # the caller raises: nothing more to compute here
+                continue
+            norm = np.sqrt(norm2)
+            den = norm + rw  # ≥ |r|: r_w ≥ 0
+            h = 1.0 / np.sqrt(2.0 * norm * den)
+            sw, sx, sy, sz = den * h, rx * h, ry * h, rz * h
+            mw = aw * sw - ax * sx - ay * sy - az * sz
+            mx = aw * sx + ax * sw + ay * sz - az * sy
+            my = aw * sy - ax * sz + ay * sw + az * sx
+            mz = aw * sz + ax * sy - ay * sx + az * sw
+            # the residual: the axis vector of B_jᵀ mid
+            jw, jx, jy, jz = quat[j, 0], quat[j, 1], quat[j, 2], quat[j, 3]
+            ew = jw * mw + jx * mx + jy * my + jz * mz
+            ex = jw * mx - jx * mw - jy * mz + jz * my
+            ey = jw * my + jx * mz - jy * mw - jz * mx
+            ez = jw * mz - jx * my + jy * mx - jz * mw
+            if ew < 0.0:
+                ew, ex, ey, ez = -ew, -ex, -ey, -ez
+            e_sq = ex * ex + ey * ey + ez * ez
+            ev = np.sqrt(e_sq)
+            if 2.0 * ew * ev < 1e-12 * (ew * ew + e_sq) and ew * ew < e_sq:
+                failed += 1
+                continue
+            ratio = 2.0 * np.arctan2(ev, ew) / ev if ev > 0.0 else 0.0
+            e0, e1, e2 = ratio * ex, ratio * ey, ratio * ez
+            total += e0 * e0 + e1 * e1 + e2 * e2
+            if not gradient:
+                continue
+            o0, o1, o2 = scale * e0, scale * e1, scale * e2
+            f = 0.5 / den
+            c0 = f * (ry * o2 - rz * o1)
+            c1 = f * (rz * o0 - rx * o2)
+            c2 = f * (rx * o1 - ry * o0)
+            parts[0, j, 0], parts[0, j, 1], parts[0, j, 2] = -o0, -o1, -o2
+            parts[1, j - 1, 0] = 0.5 * o0 + c0
+            parts[1, j - 1, 1] = 0.5 * o1 + c1
+            parts[1, j - 1, 2] = 0.5 * o2 + c2
+            parts[2, j + 1, 0] = 0.5 * o0 - c0
+            parts[2, j + 1, 1] = 0.5 * o1 - c1
+            parts[2, j + 1, 2] = 0.5 * o2 - c2
+        if gradient:
+            for j in range(rows):
+                a0 = (parts[0, j, 0] + parts[1, j, 0]) + parts[2, j, 0]
+                a1 = (parts[0, j, 1] + parts[1, j, 1]) + parts[2, j, 1]
+                a2 = (parts[0, j, 2] + parts[1, j, 2]) + parts[2, j, 2]
+                grad[j, 0, 0] = grad[j, 1, 1] = grad[j, 2, 2] = 0.0
+                grad[j, 2, 1], grad[j, 0, 2], grad[j, 1, 0] = a0, a1, a2
+                grad[j, 1, 2], grad[j, 2, 0], grad[j, 0, 1] = -a0, -a1, -a2
+        return total, failed
+
 
 _PI_MESSAGE = "Rotations.log: rotations differ by an angle of π, the logarithm is not unique"
 
@@ -278,3 +571,49 @@ def adjoint(tape: KernelTape, w):
     w_y = np.empty_like(ws)
     adjoint_kernel(ws, tape.t, tape.v, tape.scalars, w_x, w_y)
     return w_x.reshape(tape.shape), w_y.reshape(tape.shape)
+
+
+def bezier(control, segment, u):
+    """Compiled :meth:`Rotations.fused_bezier`: the points and the backward function.
+
+    ``control`` ``(n_segments, K + 1, 3, 3)``, ``segment`` and ``u`` ``(S,)``.  The tape
+    (nine numbers per geodesic of every tree) stays alive in the closure for the
+    backward pass.
+    """
+    control = np.ascontiguousarray(control, dtype=float)
+    segment = np.ascontiguousarray(segment, dtype=np.int64)
+    u = np.ascontiguousarray(u, dtype=float)
+    n_segments, count = control.shape[:2]
+    points = np.empty((len(u), 3, 3))
+    tape = np.empty((len(u), count * (count - 1) // 2, 9))
+    if bezier_kernel(control, segment, u, points, tape):
+        raise ValueError(_PI_MESSAGE)
+
+    def backward(cotangent):
+        total = np.empty((n_segments, count, 3))
+        grad = np.empty((n_segments, count, 3, 3))
+        bezier_adjoint_kernel(rows(cotangent, (len(u), 3, 3), 2), segment, tape, total, grad)
+        return grad
+
+    return points, backward
+
+
+def second_differences(points, step: float, gradient: bool):
+    """Compiled :func:`casteljau.objective.second_differences` on SO(3).
+
+    ``(A, grad)`` for equispaced curve points ``(N, 3, 3)``: ``A`` the discrete
+    acceleration, ``grad`` its gradient with respect to the points (skew matrices,
+    ``None`` unless ``gradient``).
+    """
+    points = np.ascontiguousarray(points, dtype=float)
+    count = len(points)
+    scale = 2.0 / step**3
+    if gradient:
+        grad = np.empty((count, 3, 3))
+        parts = np.zeros((3, count, 3))
+    else:
+        grad, parts = np.empty((0, 3, 3)), np.empty((3, 0, 3))
+    total, failed = second_differences_kernel(points, scale, grad, parts)
+    if failed:
+        raise ValueError(_PI_MESSAGE)
+    return total / step**3, (grad if gradient else None)

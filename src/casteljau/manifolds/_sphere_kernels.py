@@ -15,8 +15,11 @@ import numpy as np
 from ._compiled import numba, rows
 
 AVAILABLE = numba is not None
-#: Batches smaller than this stay in NumPy (the call overhead would dominate).
-MIN_BATCH = 512
+#: Batches smaller than this stay in NumPy (the call overhead would dominate: a kernel
+#: call costs about as much as five small NumPy operations).
+MIN_BATCH = 8
+#: Fewer evaluations than this go through the tree level by level.
+MIN_TREE = 16
 
 if AVAILABLE:
 
@@ -187,6 +190,121 @@ if AVAILABLE:
                     grad[j + 2, i] += w_end[j, i]
         return total, antipodal
 
+    @numba.njit(cache=True)
+    def tree_gather_kernel(control, segment, nodes):  # pragma: no cover - compiled
+        """The first level of the trees: ``nodes[j, b] = control[segment[b], j]``."""
+        width, count, n = control.shape[1], nodes.shape[1], nodes.shape[2]
+        for b in range(count):
+            k = segment[b]
+            for j in range(width):
+                for i in range(n):
+                    nodes[j, b, i] = control[k, j, i]
+
+    @numba.njit(cache=True)
+    def tree_frames_kernel(nodes, below, size, units, scalars):  # pragma: no cover
+        """The frames of one level of De Casteljau trees, for every evaluation at once.
+
+        ``nodes`` ``(L, S, n)`` holds the trees level-major (the ``K + 1`` control points,
+        then the ``K`` points of level 1, ...); the ``size + 1`` nodes of the level below
+        start at ``below``.  Geodesic ``g`` (the one that makes node ``K + 1 + g``) from
+        ``a = nodes[below + j]`` to ``b = nodes[below + j + 1]`` gets its unit direction
+        ``units[g]`` (``log_a b / d``), ``scalars[0, g] = cos d`` and ``scalars[1, g] = sin d``
+        (unnormalised, as in ``geodesic_tape_kernel``).  The angles and their sines and
+        cosines are left to NumPy, whose vectorised transcendental functions are several
+        times faster than a scalar loop's.  Returns the number of antipodal pairs.
+        """
+        count, n = nodes.shape[1], nodes.shape[2]
+        width = nodes.shape[0] - units.shape[0]
+        antipodal = 0
+        for j in range(size):
+            a = below + j
+            g = a + size + 1 - width
+            for b in range(count):
+                c = 0.0
+                for i in range(n):
+                    c += nodes[a, b, i] * nodes[a + 1, b, i]
+                s2 = 0.0
+                for i in range(n):
+                    e = nodes[a + 1, b, i] - c * nodes[a, b, i]
+                    units[g, b, i] = e
+                    s2 += e * e
+                s = np.sqrt(s2)
+                if s < 1e-12 and c < 0.0:
+                    antipodal += 1
+                inverse = 1.0 / s if s > 0.0 else 0.0
+                for i in range(n):
+                    units[g, b, i] *= inverse
+                scalars[0, g, b] = c
+                scalars[1, g, b] = s
+        return antipodal
+
+    @numba.njit(cache=True)
+    def tree_points_kernel(nodes, below, size, units, scalars):  # pragma: no cover
+        """The points ``cos(td) a + sin(td) û`` of one level, from ``tree_frames_kernel``'s
+        frames and ``scalars[3] = cos td``, ``scalars[4] = sin td``."""
+        count, n = nodes.shape[1], nodes.shape[2]
+        width = nodes.shape[0] - units.shape[0]
+        for j in range(size):
+            a = below + j
+            node = a + size + 1
+            g = node - width
+            for b in range(count):
+                cos_td = scalars[3, g, b]
+                sin_td = scalars[4, g, b]
+                for i in range(n):
+                    nodes[node, b, i] = cos_td * nodes[a, b, i] + sin_td * units[g, b, i]
+
+    @numba.njit(cache=True)
+    def tree_adjoint_kernel(segment, u, nodes, units, scalars, w, grad):  # pragma: no cover
+        """Backward pass through the trees of ``tree_frames_kernel``, summed into ``grad``.
+
+        ``w`` ``(L, S, n)`` holds the cotangent at the curve points in its last level and
+        zeros elsewhere.  Every geodesic's cotangent goes to its two ends as in
+        ``adjoint_kernel``, level by level from the curve points down; the control points'
+        cotangents of evaluation ``b`` are added to ``grad[segment[b]]``
+        (``(n_segments, K + 1, n)``, zero on entry).
+        """
+        size_all, count, n = w.shape
+        width = grad.shape[1]
+        top = size_all - 1  # the first node of the level being pushed down
+        for size in range(1, width):
+            below = top - (size + 1)
+            for j in range(size):
+                node = top + j
+                a = below + j
+                g = node - width
+                for b in range(count):
+                    tb = u[b]
+                    cos_d = scalars[0, g, b]
+                    sin_d = scalars[1, g, b]
+                    d = scalars[2, g, b]
+                    cos_td = scalars[3, g, b]
+                    sin_td = scalars[4, g, b]
+                    wu = 0.0
+                    wx = 0.0
+                    for i in range(n):
+                        wu += w[node, b, i] * units[g, b, i]
+                        wx += w[node, b, i] * nodes[a, b, i]
+                    alpha = cos_td * wu - sin_td * wx
+                    r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - tb)
+                    r_y = _sin_ratio(sin_td, d, sin_d, tb)
+                    ux = alpha * (1.0 - tb - r_x * cos_td)
+                    xx = alpha * r_x * sin_td
+                    uy = alpha * (tb * cos_d - r_y * cos_td)
+                    xy = alpha * (r_y * sin_td - tb * sin_d)
+                    for i in range(n):
+                        wn = w[node, b, i]
+                        e = units[g, b, i]
+                        p = nodes[a, b, i]
+                        w[a, b, i] += r_x * wn + ux * e + xx * p
+                        w[a + 1, b, i] += r_y * wn + uy * e + xy * p
+            top = below
+        for b in range(count):
+            k = segment[b]
+            for j in range(width):
+                for i in range(n):
+                    grad[k, j, i] += w[j, b, i]
+
 
 class KernelTape:
     """The tape of a compiled geodesic: flattened inputs and forward quantities."""
@@ -244,3 +362,44 @@ def second_differences(points, step: float, gradient: bool):
             "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
         )
     return total / step**3, (grad if gradient else None)
+
+
+def bezier(control, segment, u):
+    """Compiled :func:`casteljau.curve.bezier_with_adjoint` on the sphere: ``(points, backward)``.
+
+    The trees of all evaluations level by level: per level one compiled pass for the
+    frames, NumPy's vectorised ``arctan2``, ``cos`` and ``sin`` for the angles, one
+    compiled pass for the points; the backward pass in one compiled loop.
+    """
+    control = np.asarray(control, dtype=float)
+    segment = np.ascontiguousarray(segment, dtype=np.intp)
+    u = np.ascontiguousarray(u, dtype=float)
+    n_segments, width, n = control.shape
+    count = len(u)
+    geodesics = width * (width - 1) // 2
+    nodes = np.empty((width + geodesics, count, n))
+    tree_gather_kernel(np.ascontiguousarray(control), segment, nodes)
+    units = np.empty((geodesics, count, n))
+    scalars = np.empty((5, geodesics, count))  # cos d, sin d, d, cos td, sin td
+    below = 0
+    for size in range(width - 1, 0, -1):
+        if tree_frames_kernel(nodes, below, size, units, scalars):
+            raise ValueError(
+                "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
+            )
+        level = slice(below + size + 1 - width, below + 2 * size + 1 - width)
+        angle = np.arctan2(scalars[1, level], scalars[0, level], out=scalars[2, level])
+        t_angle = angle * u
+        np.cos(t_angle, out=scalars[3, level])
+        np.sin(t_angle, out=scalars[4, level])
+        tree_points_kernel(nodes, below, size, units, scalars)
+        below += size + 1
+
+    def backward(cotangent):
+        w = np.zeros(nodes.shape)
+        w[-1] = cotangent
+        grad = np.zeros((n_segments, width, n))
+        tree_adjoint_kernel(segment, u, nodes, units, scalars, w, grad)
+        return grad
+
+    return nodes[-1].copy(), backward

@@ -195,6 +195,21 @@ class Manifold(ABC):
         """
         return None
 
+    def fused_bezier(self, control: Array, segment: Array, u: Array) -> tuple | None:
+        r"""Optional fast path of the De Casteljau tree of many evaluations, and its adjoint.
+
+        ``control`` ``(n_segments, K + 1, *point_shape)`` are the control points of a
+        composite curve, ``segment`` (ints) and ``u`` (floats), both ``(S,)``, the segment
+        and local time of every evaluation.  Returns ``(points, backward)``: the points
+        ``B(u)`` ``(S, *point_shape)`` of :func:`casteljau.curve.de_casteljau`, and a function
+        that takes a cotangent ``(S, *point_shape)`` at them and returns its gradient with
+        respect to ``control`` (per-evaluation gradients of
+        :func:`casteljau.curve.de_casteljau_adjoint` summed by segment), each computed in
+        one compiled pass over the evaluations.  ``None`` (the default): no fast path
+        here, :func:`casteljau.curve.bezier_with_adjoint` composes the geodesics itself.
+        """
+        return None
+
     def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
         """How far ``y`` is from the cut locus of ``x`` (0 on it), one value per pair.
 

@@ -239,6 +239,42 @@ class Rotations(Manifold):
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
         return self.transport_direction(x, self.log(x, y), w)
 
+    def _fused(self, points: Array, ndim: int) -> bool:
+        """Whether the compiled quaternion passes take ``points`` (``ndim`` axes, n = 3)."""
+        return (
+            self.n == 3
+            and _kernels.AVAILABLE
+            and points.ndim == ndim
+            and len(points) >= _kernels.MIN_FUSED
+        )
+
+    def fused_bezier(self, control, segment, u):
+        r"""The whole De Casteljau tree of every evaluation, and its adjoint, compiled (n = 3).
+
+        In unit quaternions, :math:`g(t; p, q) = p \otimes (\cos\frac{t\theta}2,
+        \sin\frac{t\theta}2 a)` with :math:`\bar p \otimes q = \pm(\cos\frac\theta2,
+        \sin\frac\theta2 a)`: the geodesic of :meth:`geodesic_tape` at every node; the
+        backward pass is :meth:`adjoint_geodesic` in axis vectors, summed by segment
+        (:func:`casteljau.curve.bezier_with_adjoint`; tests compare the two).
+        """
+        u = np.asarray(u, dtype=float)
+        control = np.asarray(control)
+        if not self._fused(u, 1) or control.ndim != 4:
+            return None
+        return _kernels.bezier(control, segment, u)
+
+    def fused_second_differences(self, points, step, gradient):
+        """The discrete acceleration and its gradient in one compiled pass (n = 3).
+
+        The formulas of :func:`casteljau.objective.second_differences` in quaternions:
+        the midpoints without a transcendental call, the residuals with one ``atan2``
+        each, and the midpoint adjoint at t = 1/2 in closed form (tests compare the two).
+        """
+        points = np.asarray(points, dtype=float)
+        if not self._fused(points, 3):
+            return None
+        return _kernels.second_differences(points, step, gradient)
+
     # -- geodesics and their adjoints, reusing the forward pass ------------------
 
     def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:

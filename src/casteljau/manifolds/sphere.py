@@ -103,6 +103,14 @@ class Sphere(Manifold):
             return None
         return _kernels.second_differences(points, step, gradient)
 
+    def fused_bezier(self, control, segment, u):
+        # the whole tree of every evaluation in one compiled pass, forward and backward
+        # (the formulas of geodesic_tape and adjoint_geodesic; tests compare the two)
+        control = np.asarray(control)
+        if not _kernels.AVAILABLE or control.ndim != 3 or len(u) < _kernels.MIN_TREE:
+            return None
+        return _kernels.bezier(control, segment, u)
+
     def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
         """``π - d(x, y)``: the cut locus of ``x`` is its antipode."""
         return np.pi - self.dist(x, y)
