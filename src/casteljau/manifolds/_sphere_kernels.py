@@ -92,103 +92,122 @@ if AVAILABLE:
                 w_y[b, i] = r_y * w[b, i] + uy * unit[b, i] + xy * x[b, i]
 
     @numba.njit(cache=True)
-    def second_differences_kernel(points, scale, grad, w_start, w_end):  # pragma: no cover
-        """The discrete acceleration's sum of squares and (if ``grad``) its gradient, fused.
+    def residual_frames_kernel(points, unit, direction, scalars):  # pragma: no cover
+        """The midpoints and residual frames of the discrete acceleration, row by row.
 
-        Row by row the formulas of the objective's NumPy path on the sphere: the midpoint
-        ``g(1/2; B_{j-1}, B_{j+1})`` as ``geodesic_tape_kernel``, the residual
-        ``log_{B_j} mid`` as ``Sphere.log``, the midpoint's cotangent as the residual carried
-        along its own geodesic (``Sphere.transport_direction``), and its adjoint as
-        ``adjoint_kernel`` at t = 1/2.  ``grad`` (``(N, n)``, or empty for the value alone)
-        gets ``-scale·residual`` at the inner points plus the two adjoints, summed in the
-        NumPy path's order.  Returns ``(sum of squared residuals, antipodal pairs)``.
+        For the inner points ``x = B_j`` with neighbours ``p = B_{j-1}``, ``q = B_{j+1}``
+        (row ``j - 1``): the midpoint ``g(1/2; p, q) = (p + q)/|p + q|`` (no angle needed),
+        the unit ``û = log_p q / d`` of the neighbours' geodesic, the unit direction of the
+        residual ``log_x mid`` in ``direction``, and ``scalars`` = (⟨x, mid⟩,
+        |mid - ⟨x, mid⟩x|, cos d, sin d, |p + q| = 2 cos(d/2), |q - p| = 2 sin(d/2)).
+        The residual's angle is left to NumPy's vectorised ``arctan2``.  Returns the
+        number of antipodal pairs (the caller raises).
         """
         rows, n = points.shape
-        gradient = grad.shape[0] > 0
-        unit = np.empty(n)
-        mid = np.empty(n)
-        res = np.empty(n)
-        total = 0.0
         antipodal = 0
         for j in range(1, rows - 1):
-            # the midpoint of B_{j-1} and B_{j+1}
             c = 0.0
             for i in range(n):
                 c += points[j - 1, i] * points[j + 1, i]
             s2 = 0.0
+            h2 = 0.0
+            k2 = 0.0
             for i in range(n):
-                u = points[j + 1, i] - c * points[j - 1, i]
-                unit[i] = u
-                s2 += u * u
+                e = points[j + 1, i] - c * points[j - 1, i]
+                unit[j - 1, i] = e
+                s2 += e * e
+                m = points[j - 1, i] + points[j + 1, i]
+                direction[j - 1, i] = m  # the midpoint, for now
+                h2 += m * m
+                k = points[j + 1, i] - points[j - 1, i]
+                k2 += k * k
             s = np.sqrt(s2)
-            if s < 1e-12 and c < 0.0:
+            h = np.sqrt(h2)
+            if (s < 1e-12 and c < 0.0) or h == 0.0:
                 antipodal += 1  # the caller raises: nothing more to compute here
-                continue
+                h = 1.0
             inverse = 1.0 / s if s > 0.0 else 0.0
-            d = np.arctan2(s, c)
-            td = 0.5 * d
-            cos_td = np.cos(td)
-            sin_td = np.sin(td)
-            for i in range(n):
-                unit[i] *= inverse
-                mid[i] = cos_td * points[j - 1, i] + sin_td * unit[i]
-            # the residual log_{B_j} mid
             c2 = 0.0
             for i in range(n):
-                c2 += points[j, i] * mid[i]
+                unit[j - 1, i] *= inverse
+                direction[j - 1, i] /= h
+                c2 += points[j, i] * direction[j - 1, i]
             r2 = 0.0
             for i in range(n):
-                u = mid[i] - c2 * points[j, i]
-                res[i] = u
-                r2 += u * u
+                e = direction[j - 1, i] - c2 * points[j, i]
+                direction[j - 1, i] = e
+                r2 += e * e
             r = np.sqrt(r2)
             if r < 1e-12 and c2 < 0.0:
                 antipodal += 1
-                continue
             inverse = 1.0 / (r if r > 0.0 else 1.0)
-            d2 = np.arctan2(r, c2)
+            for i in range(n):
+                direction[j - 1, i] *= inverse
+            scalars[0, j - 1] = c2
+            scalars[1, j - 1] = r
+            scalars[2, j - 1] = c
+            scalars[3, j - 1] = s
+            scalars[4, j - 1] = h
+            scalars[5, j - 1] = np.sqrt(k2)
+        return antipodal
+
+    @numba.njit(cache=True)
+    def residual_gradient_kernel(
+        points, unit, direction, scalars, angle, scale, grad, w_start, w_end
+    ):  # pragma: no cover
+        """The gradient of the discrete acceleration from ``residual_frames_kernel``'s frames
+        and the residuals' angles ``angle[0]`` with their cosines and sines ``angle[1:3]``.
+
+        Row by row the formulas of the objective's NumPy path on the sphere: the residual
+        ``log_{B_j} mid`` (angle times direction), the midpoint's cotangent as the residual
+        carried along its own geodesic (``Sphere.transport_direction``), and its adjoint as
+        ``adjoint_kernel`` at t = 1/2, where ``sin(d/2)/sin d = 1/|p + q|`` and the weights
+        need no angle.  ``grad`` gets ``-scale·residual`` at the inner points plus the two
+        adjoints, summed in the NumPy path's order.
+        """
+        rows, n = points.shape
+        res = np.empty(n)
+        for j in range(1, rows - 1):
+            r = j - 1
+            d2 = angle[0, r]
             square = 0.0
             for i in range(n):
-                res[i] = d2 * (res[i] * inverse)
+                res[i] = d2 * direction[r, i]
                 square += res[i] * res[i]
-            total += square
-            if not gradient:
-                continue
-            # the cotangent at the midpoint: the residual transported to it
             length = np.sqrt(square)
             inverse = 1.0 / (length if length > 0.0 else 1.0)
             along = 0.0
             for i in range(n):
                 along += res[i] * (res[i] * inverse)
-            cos_l = np.cos(length) - 1.0
-            sin_l = np.sin(length)
+            cos_l = angle[1, r] - 1.0
+            sin_l = angle[2, r]
+            c = scalars[2, r]
+            s = scalars[3, r]
+            h = scalars[4, r]
+            k = scalars[5, r]
             wu = 0.0
             wx = 0.0
             for i in range(n):
-                direction = res[i] * inverse
-                w = scale * (res[i] + along * (cos_l * direction - sin_l * points[j, i]))
-                mid[i] = w  # mid is no longer needed: it holds the cotangent now
-                wu += w * unit[i]
+                w = scale * (res[i] + along * (cos_l * (res[i] * inverse) - sin_l * points[j, i]))
+                w_end[r, i] = w  # the midpoint's cotangent, for now
+                wu += w * unit[r, i]
                 wx += w * points[j - 1, i]
-            a = cos_td * wu - sin_td * wx
-            r_x = _sin_ratio(s * cos_td - c * sin_td, d, s, 0.5)
-            r_y = _sin_ratio(sin_td, d, s, 0.5)
-            ux = a * (0.5 - r_x * cos_td)
-            xx = a * r_x * sin_td
-            uy = a * (0.5 * c - r_y * cos_td)
-            xy = a * (r_y * sin_td - 0.5 * s)
+            a = 0.5 * h * wu - 0.5 * k * wx  # cos(d/2) ⟨w, û⟩ - sin(d/2) ⟨w, p⟩
+            ratio = 1.0 / h  # sin(d/2)/sin d, both ends
+            xx = a * 0.5 * k * ratio
+            uy = a * 0.5 * (c - 1.0)
+            xy = a * 0.5 * (k * ratio - s)
             for i in range(n):
+                w = w_end[r, i]
                 grad[j, i] = -scale * res[i]
-                w_start[j - 1, i] = r_x * mid[i] + ux * unit[i] + xx * points[j - 1, i]
-                w_end[j - 1, i] = r_y * mid[i] + uy * unit[i] + xy * points[j - 1, i]
-        if gradient:
-            for j in range(rows - 2):
-                for i in range(n):
-                    grad[j, i] += w_start[j, i]
-            for j in range(rows - 2):
-                for i in range(n):
-                    grad[j + 2, i] += w_end[j, i]
-        return total, antipodal
+                w_start[r, i] = ratio * w + xx * points[j - 1, i]
+                w_end[r, i] = ratio * w + uy * unit[r, i] + xy * points[j - 1, i]
+        for r in range(rows - 2):
+            for i in range(n):
+                grad[r, i] += w_start[r, i]
+        for r in range(rows - 2):
+            for i in range(n):
+                grad[r + 2, i] += w_end[r, i]
 
     @numba.njit(cache=True)
     def tree_gather_kernel(control, segment, nodes):  # pragma: no cover - compiled
@@ -345,23 +364,32 @@ def second_differences(points, step: float, gradient: bool):
 
     ``(A, grad)`` for equispaced curve points ``(N, n + 1)``: ``A`` the discrete
     acceleration, ``grad`` its gradient with respect to the points (``None`` unless
-    ``gradient``).
+    ``gradient``).  Two compiled passes around NumPy's vectorised angles: the midpoints
+    and residual frames, then (with ``gradient``) the gradient.
     """
     points = np.ascontiguousarray(points, dtype=float)
     rows, n = points.shape
-    scale = 2.0 / step**3
-    if gradient:
-        grad = np.zeros((rows, n))
-        w_start = np.empty((rows - 2, n))
-        w_end = np.empty((rows - 2, n))
-    else:
-        grad = w_start = w_end = np.empty((0, n))
-    total, antipodal = second_differences_kernel(points, scale, grad, w_start, w_end)
-    if antipodal:
+    unit = np.empty((rows - 2, n))
+    direction = np.empty((rows - 2, n))
+    scalars = np.empty((6, rows - 2))
+    if residual_frames_kernel(points, unit, direction, scalars):
         raise ValueError(
             "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
         )
-    return total / step**3, (grad if gradient else None)
+    angle = np.empty((3, rows - 2))  # d(mid, B_j), its cosine and sine
+    np.arctan2(scalars[1], scalars[0], out=angle[0])
+    total = float(np.dot(angle[0], angle[0]))
+    if not gradient:
+        return total / step**3, None
+    np.cos(angle[0], out=angle[1])
+    np.sin(angle[0], out=angle[2])
+    grad = np.zeros((rows, n))
+    w_start = np.empty((rows - 2, n))
+    w_end = np.empty((rows - 2, n))
+    residual_gradient_kernel(
+        points, unit, direction, scalars, angle, 2.0 / step**3, grad, w_start, w_end
+    )
+    return total / step**3, grad
 
 
 def bezier(control, segment, u):
