@@ -28,15 +28,23 @@ def main() -> None:
     args = parser.parse_args()
     problem = FittingProblem(Sphere(2), DATA_TABLE1, lam=10.0, samples=args.samples)
     x = problem.from_curve(curve_table1())
-    cost = best_time(lambda: problem.cost(x), args.repeat)
-    both = best_time(lambda: problem.cost_and_gradient(x), args.repeat)
+    # Two points taken in turn: the problem keeps the parts of the last point it evaluated
+    # (a solver's result reads them), so the same point twice would time a cache hit.
+    points = [x, problem.manifold.exp(x, 1e-6 * problem.gradient(x))]
+    turn = iter(range(10**12))
+
+    def cost():
+        return problem.cost(points[next(turn) % 2])
+
+    cost_time = best_time(cost, args.repeat)
+    both = best_time(lambda: problem.cost_and_gradient(points[next(turn) % 2]), args.repeat)
     print(
         f"S² Table-1 problem, N = {args.samples}, {problem.layout.n_free} free points, "
         f"numpy {np.__version__}"
     )
-    print(f"  cost             {cost * 1e3:8.3f} ms")
+    print(f"  cost             {cost_time * 1e3:8.3f} ms")
     print(f"  cost + gradient  {both * 1e3:8.3f} ms")
-    print(f"  ratio            {both / cost:8.2f}")
+    print(f"  ratio            {both / cost_time:8.2f}")
 
 
 if __name__ == "__main__":

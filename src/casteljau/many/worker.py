@@ -17,10 +17,11 @@ def fit_batch(
     """One result (or the exception it raised) per ``(t, data, weights)`` track, in order.
 
     The tracks are fitted one after another with :func:`casteljau.fit`.  Stacking them
-    into large arrays instead would save little: a fit is arithmetic, not overhead
-    (``benchmarks/batching_bound.py``: one evaluation of a typical storm track costs the
-    same per track alone as inside a stack of 100, and a stacked solver could be at most
-    about 1.5 times faster on one core), so the speed of many fits comes from the cores.
+    into large arrays instead would save nothing: a fit is arithmetic, not overhead
+    (``benchmarks/batching_bound.py``: one evaluation of a typical storm track costs less
+    alone than per track inside a stack of 100, and a stacked solver without any cost of
+    its own would be about as fast as the loop), so the speed of many fits comes from the
+    cores.
     """
     results: list[FitResult | Exception] = []
     for t, data, weights in tracks:
