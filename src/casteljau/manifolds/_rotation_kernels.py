@@ -81,6 +81,17 @@ if AVAILABLE:
         return sin_s / sin_1
 
     @numba.njit(cache=True)
+    def _relative_quaternion(aw, ax, ay, az, bw, bx, by, bz):
+        """``r = ā ⊗ b``, the rotation from ``a`` to ``b``, on the hemisphere ``r_w ≥ 0``."""
+        rw = aw * bw + ax * bx + ay * by + az * bz
+        rx = aw * bx - ax * bw - ay * bz + az * by
+        ry = aw * by + ax * bz - ay * bw - az * bx
+        rz = aw * bz - ax * by + ay * bx - az * bw
+        if rw < 0.0:
+            return -rw, -rx, -ry, -rz
+        return rw, rx, ry, rz
+
+    @numba.njit(cache=True)
     def _relative(x, y, b, q):  # pragma: no cover - compiled
         """``q = x[b]ᵀ y[b]``, the rotation from ``x[b]`` to ``y[b]``."""
         for i in range(3):
@@ -314,13 +325,7 @@ if AVAILABLE:
                 for i in range(level):
                     aw, ax, ay, az = node[i, 0], node[i, 1], node[i, 2], node[i, 3]
                     bw, bx, by, bz = node[i + 1, 0], node[i + 1, 1], node[i + 1, 2], node[i + 1, 3]
-                    # r = ā ⊗ b, the rotation from a to b, on the hemisphere r_w ≥ 0
-                    rw = aw * bw + ax * bx + ay * by + az * bz
-                    rx = aw * bx - ax * bw - ay * bz + az * by
-                    ry = aw * by + ax * bz - ay * bw - az * bx
-                    rz = aw * bz - ax * by + ay * bx - az * bw
-                    if rw < 0.0:
-                        rw, rx, ry, rz = -rw, -rx, -ry, -rz
+                    rw, rx, ry, rz = _relative_quaternion(aw, ax, ay, az, bw, bx, by, bz)
                     n2 = rx * rx + ry * ry + rz * rz
                     nv = np.sqrt(n2)
                     norm2 = rw * rw + n2
@@ -450,12 +455,7 @@ if AVAILABLE:
         for j in range(1, rows - 1):
             aw, ax, ay, az = quat[j - 1, 0], quat[j - 1, 1], quat[j - 1, 2], quat[j - 1, 3]
             bw, bx, by, bz = quat[j + 1, 0], quat[j + 1, 1], quat[j + 1, 2], quat[j + 1, 3]
-            rw = aw * bw + ax * bx + ay * by + az * bz
-            rx = aw * bx - ax * bw - ay * bz + az * by
-            ry = aw * by + ax * bz - ay * bw - az * bx
-            rz = aw * bz - ax * by + ay * bx - az * bw
-            if rw < 0.0:
-                rw, rx, ry, rz = -rw, -rx, -ry, -rz
+            rw, rx, ry, rz = _relative_quaternion(aw, ax, ay, az, bw, bx, by, bz)
             n2 = rx * rx + ry * ry + rz * rz
             norm2 = rw * rw + n2
             if 2.0 * rw * np.sqrt(n2) < 1e-12 * norm2 and rw * rw < n2:

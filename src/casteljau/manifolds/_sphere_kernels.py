@@ -30,6 +30,18 @@ if AVAILABLE:
         return sin_ds / sin_d
 
     @numba.njit(cache=True)
+    def _adjoint_weights(cos_d, sin_d, d, cos_td, sin_td, t, a):
+        """The coefficients of the geodesic's adjoint: ``w_x = r_x w + ux û + xx x`` and
+        ``w_y = r_y w + uy û + xy x``, with ``a = ⟨w, ġ/d⟩`` (see ``Sphere.adjoint_geodesic``)."""
+        r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - t)
+        r_y = _sin_ratio(sin_td, d, sin_d, t)
+        ux = a * (1.0 - t - r_x * cos_td)
+        xx = a * r_x * sin_td
+        uy = a * (t * cos_d - r_y * cos_td)
+        xy = a * (r_y * sin_td - t * sin_d)
+        return r_x, r_y, ux, xx, uy, xy
+
+    @numba.njit(cache=True)
     def geodesic_tape_kernel(x, y, t, out, unit, scalars):  # pragma: no cover - compiled
         """g(t; x, y) row by row; ``scalars`` rows get (cos d, sin d, d, cos td, sin td).
 
@@ -81,12 +93,7 @@ if AVAILABLE:
                 wu += w[b, i] * unit[b, i]
                 wx += w[b, i] * x[b, i]
             a = cos_td * wu - sin_td * wx
-            r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - tb)
-            r_y = _sin_ratio(sin_td, d, sin_d, tb)
-            ux = a * (1.0 - tb - r_x * cos_td)
-            xx = a * r_x * sin_td
-            uy = a * (tb * cos_d - r_y * cos_td)
-            xy = a * (r_y * sin_td - tb * sin_d)
+            r_x, r_y, ux, xx, uy, xy = _adjoint_weights(cos_d, sin_d, d, cos_td, sin_td, tb, a)
             for i in range(n):
                 w_x[b, i] = r_x * w[b, i] + ux * unit[b, i] + xx * x[b, i]
                 w_y[b, i] = r_y * w[b, i] + uy * unit[b, i] + xy * x[b, i]
@@ -305,12 +312,9 @@ if AVAILABLE:
                         wu += w[node, b, i] * units[g, b, i]
                         wx += w[node, b, i] * nodes[a, b, i]
                     alpha = cos_td * wu - sin_td * wx
-                    r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - tb)
-                    r_y = _sin_ratio(sin_td, d, sin_d, tb)
-                    ux = alpha * (1.0 - tb - r_x * cos_td)
-                    xx = alpha * r_x * sin_td
-                    uy = alpha * (tb * cos_d - r_y * cos_td)
-                    xy = alpha * (r_y * sin_td - tb * sin_d)
+                    r_x, r_y, ux, xx, uy, xy = _adjoint_weights(
+                        cos_d, sin_d, d, cos_td, sin_td, tb, alpha
+                    )
                     for i in range(n):
                         wn = w[node, b, i]
                         e = units[g, b, i]
