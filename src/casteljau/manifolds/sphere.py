@@ -104,8 +104,8 @@ class Sphere(Manifold):
         return _kernels.second_differences(points, step, gradient)
 
     def fused_bezier(self, control, segment, u):
-        # the whole tree of every evaluation in one compiled pass, forward and backward
-        # (the formulas of geodesic_tape and adjoint_geodesic; tests compare the two)
+        # the whole tree of every evaluation, compiled passes level by level forward and
+        # one backward (the formulas of geodesic_tape and adjoint_geodesic; tests compare)
         control = np.asarray(control)
         if not _kernels.AVAILABLE or control.ndim != 3 or len(u) < _kernels.MIN_TREE:
             return None
