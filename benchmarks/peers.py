@@ -1,6 +1,7 @@
 """casteljau next to scipy's own splines, side by side: times, ratios, agreement.
 
-Run: ``python benchmarks/peers.py [--repeat 15]``.  Prints a markdown table.
+Run: ``python benchmarks/peers.py [--repeat 15]``.  Prints a markdown table; with
+``--profile``, where the SO(3) case's time goes instead (cProfile, by own time).
 
 * ℝ³, 1000 noisy points at irregular times, knots at the data times (the exact smoothing
   spline), ``4·999 + 1`` acceleration samples: ``casteljau.fit`` against
@@ -82,15 +83,20 @@ def smoothing_case(repeat: int) -> list[str]:
     ]
 
 
-def rotation_case(repeat: int) -> list[str]:
+def rotation_data(m: int = 20) -> tuple[np.ndarray, np.ndarray]:
+    """``m`` rotations (a seeded random walk) at irregular times."""
     rng = np.random.default_rng(0)
-    m = 20
     t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, m - 1))])
     steps = Rotation.from_rotvec(0.6 * rng.standard_normal((m, 3)) / np.sqrt(3))
     rotations = [Rotation.identity()]
     for step in steps[1:]:
         rotations.append(step * rotations[-1])
-    matrices = np.array([r.as_matrix() for r in rotations])
+    return t, np.array([r.as_matrix() for r in rotations])
+
+
+def rotation_case(repeat: int) -> list[str]:
+    t, matrices = rotation_data()
+    m = len(t)
     scipy_rotations = Rotation.from_matrix(matrices)
     SO3 = Rotations(3)
     samples = 1601
@@ -142,10 +148,35 @@ def sphere_case(repeat: int) -> list[list[str]]:
     return rows
 
 
+def rotation_profile(fits: int = 50, lines: int = 12) -> None:
+    """Where the SO(3) interpolation's time goes: cProfile of ``fits`` fits, by own time."""
+    import cProfile
+    import pstats
+
+    t, matrices = rotation_data()
+    SO3 = Rotations(3)
+    casteljau.interpolate(SO3, matrices, t, samples=1601)  # compiled, caches warm
+    profile = cProfile.Profile()
+    start = time.perf_counter()
+    profile.enable()
+    for _ in range(fits):
+        casteljau.interpolate(SO3, matrices, t, samples=1601)
+    profile.disable()
+    elapsed = time.perf_counter() - start
+    print(f"SO(3) interpolation, {fits} fits, {elapsed / fits * 1e3:.1f} ms each under cProfile")
+    pstats.Stats(profile).strip_dirs().sort_stats("tottime").print_stats(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeat", type=int, default=15, help="timed repetitions per case")
+    parser.add_argument(
+        "--profile", action="store_true", help="profile the SO(3) case instead of the table"
+    )
     args = parser.parse_args()
+    if args.profile:
+        rotation_profile()
+        return
     rows = [smoothing_case(args.repeat), rotation_case(args.repeat), *sphere_case(args.repeat)]
     numba = "numba on" if os.environ.get("CASTELJAU_NUMBA", "1") != "0" else "numba off"
     print(
