@@ -289,85 +289,134 @@ if AVAILABLE:
             q[b, 0], q[b, 1], q[b, 2], q[b, 3] = w * scale, x * scale, y * scale, z * scale
 
     @numba.njit(cache=True)
-    def bezier_kernel(control, segment, u, points, tape):  # pragma: no cover - compiled
-        """The De Casteljau tree of every evaluation, in quaternions; its tape for the adjoint.
+    def tree_gather_kernel(control, segment, nodes):  # pragma: no cover - compiled
+        """The first level of the trees: the quaternions of ``control[segment[b], j]``.
 
-        ``control`` ``(n_segments, K + 1, 3, 3)``; evaluation ``b`` is segment
-        ``segment[b]`` at ``u[b]``.  The levels are rebuilt in place in one row of ``K + 1``
-        quaternions (node ``i`` of a level overwrites node ``i`` of the one before, which
-        no later geodesic of the level reads); ``points[b]`` gets the root as a matrix.
-        ``tape[b, g]`` (geodesic ``g``: the rows of the tree from the bottom, left to
-        right) gets what the adjoint of ``adjoint_kernel`` needs, folded into nine numbers
-        ``(v, px, ax, cx, py, ay, cy)`` with
+        ``control`` ``(n_segments, K + 1, 3, 3)`` is converted once (``_to_quaternions``),
+        then gathered per evaluation into the level-major ``nodes`` ``(L, S, 4)``.
+        """
+        n_segments, width = control.shape[0], control.shape[1]
+        quat = np.empty((n_segments * width, 4))
+        _to_quaternions(control.reshape(n_segments * width, 3, 3), quat)
+        for b in range(nodes.shape[1]):
+            first = segment[b] * width
+            for j in range(width):
+                for k in range(4):
+                    nodes[j, b, k] = quat[first + j, k]
+
+    @numba.njit(cache=True)
+    def tree_relative_kernel(nodes, below, size, relative, parts):  # pragma: no cover
+        """The relative rotations of one level of the trees, for every evaluation at once.
+
+        Geodesic ``g`` (the one that makes node ``K + 1 + g``) from ``a = nodes[below + j]``
+        to ``b = nodes[below + j + 1]`` gets ``relative[g] = ā ⊗ b`` on the hemisphere
+        ``r_w ≥ 0`` and ``parts[:, g] = (|r_vec|, r_w)``, whose ``arctan2`` (NumPy's,
+        vectorised) is θ/2.  Returns the number of angles π (the caller raises).
+        """
+        count = nodes.shape[1]
+        width = nodes.shape[0] - relative.shape[0]
+        failed = 0
+        for j in range(size):
+            a = below + j
+            g = a + size + 1 - width
+            for b in range(count):
+                rw, rx, ry, rz = _relative_quaternion(
+                    nodes[a, b, 0],
+                    nodes[a, b, 1],
+                    nodes[a, b, 2],
+                    nodes[a, b, 3],
+                    nodes[a + 1, b, 0],
+                    nodes[a + 1, b, 1],
+                    nodes[a + 1, b, 2],
+                    nodes[a + 1, b, 3],
+                )
+                n2 = rx * rx + ry * ry + rz * rz
+                nv = np.sqrt(n2)
+                norm2 = rw * rw + n2
+                # sin θ < 1e-12 and cos θ < 0, as in _log_row
+                if 2.0 * rw * nv < 1e-12 * norm2 and rw * rw < n2:
+                    failed += 1
+                relative[g, b, 0] = rw
+                relative[g, b, 1] = rx
+                relative[g, b, 2] = ry
+                relative[g, b, 3] = rz
+                parts[0, g, b] = nv
+                parts[1, g, b] = rw
+        return failed
+
+    @numba.njit(cache=True)
+    def tree_step_kernel(nodes, below, size, u, relative, angles, tape):  # pragma: no cover
+        """The points of one level, ``a ⊗ (cos(tθ/2), sin(tθ/2) a_r)``, and their tape.
+
+        From ``tree_relative_kernel``'s relative rotations and ``angles[:, g]`` = (θ/2,
+        cos(tθ/2), sin(tθ/2)).  ``tape[b, g]`` gets what the adjoint needs, folded into nine
+        numbers ``(v, px, ax, cx, py, ay, cy)`` with
 
             w_x = px ω + ax (v·ω) v + cx v × ω,     w_y = py ω + ay (v·ω) v - cy v × ω,
 
         ``px = r_x cos(tθ/2)``, ``cx = r_x sin(tθ/2)/θ``, ``ax = (1 - t - px)/θ²``, and
         ``py = r_y cos((1-t)θ/2)``, ``cy = r_y sin((1-t)θ/2)/θ``, ``ay = (t - py)/θ²``,
-        ``r_x = sin((1-t)θ/2)/sin(θ/2)``, ``r_y = sin(tθ/2)/sin(θ/2)``: the split of ω
-        into its part along v (weights 1 - t, t) and the rest, written once per geodesic
-        instead of once per backward pass.  Returns the number of angles π.
+        ``r_x = sin((1-t)θ/2)/sin(θ/2)``, ``r_y = sin(tθ/2)/sin(θ/2)``: ``adjoint_kernel``'s
+        split of ω into its part along v (weights 1 - t, t) and the rest, written once per
+        geodesic instead of once per backward pass.
         """
-        n_segments, count = control.shape[0], control.shape[1]
-        quat = np.empty((n_segments * count, 4))
-        _to_quaternions(control.reshape(n_segments * count, 3, 3), quat)
-        node = np.empty((count, 4))
-        failed = 0
-        for b in range(u.shape[0]):
-            first = segment[b] * count
-            for i in range(count):
-                for k in range(4):
-                    node[i, k] = quat[first + i, k]
-            tb = u[b]
-            sb = 1.0 - tb
-            g = 0
-            for level in range(count - 1, 0, -1):
-                for i in range(level):
-                    aw, ax, ay, az = node[i, 0], node[i, 1], node[i, 2], node[i, 3]
-                    bw, bx, by, bz = node[i + 1, 0], node[i + 1, 1], node[i + 1, 2], node[i + 1, 3]
-                    rw, rx, ry, rz = _relative_quaternion(aw, ax, ay, az, bw, bx, by, bz)
-                    n2 = rx * rx + ry * ry + rz * rz
-                    nv = np.sqrt(n2)
-                    norm2 = rw * rw + n2
-                    norm = np.sqrt(norm2)
-                    # sin θ < 1e-12 and cos θ < 0, as in _log_row
-                    if 2.0 * rw * nv < 1e-12 * norm2 and rw * rw < n2:
-                        failed += 1
-                    half = np.arctan2(nv, rw)  # θ/2
-                    theta = 2.0 * half
-                    cos_th = np.cos(tb * half)
-                    sin_th = np.sin(tb * half)
-                    sin_h = nv / norm
-                    cos_h = rw / norm
-                    r_y = _half_sin_ratio(tb, theta, sin_th, sin_h)
-                    # the step (cos tθ/2, sin tθ/2 · a), a = r_vec/|r_vec|, and a ⊗ step
-                    k = r_y / norm
-                    sw, sx, sy, sz = cos_th, k * rx, k * ry, k * rz
-                    node[i, 0] = aw * sw - ax * sx - ay * sy - az * sz
-                    node[i, 1] = aw * sx + ax * sw + ay * sz - az * sy
-                    node[i, 2] = aw * sy - ax * sz + ay * sw + az * sx
-                    node[i, 3] = aw * sz + ax * sy - ay * sx + az * sw
-                    # the adjoint's coefficients (adjoint_kernel's, folded)
-                    sin_sh = sin_h * cos_th - cos_h * sin_th  # sin((1 - t)θ/2)
-                    cos_sh = cos_h * cos_th + sin_h * sin_th  # cos((1 - t)θ/2)
-                    r_x = _half_sin_ratio(sb, theta, sin_sh, sin_h)
-                    px = r_x * cos_th
-                    py = r_y * cos_sh
-                    d2 = theta * theta
-                    inverse = 1.0 / d2 if d2 > 0.0 else 1.0
-                    ratio = theta / nv if nv > 0.0 else 0.0
-                    tape[b, g, 0] = ratio * rx
-                    tape[b, g, 1] = ratio * ry
-                    tape[b, g, 2] = ratio * rz
-                    tape[b, g, 3] = px
-                    tape[b, g, 4] = (sb - px) * inverse
-                    tape[b, g, 5] = r_x * _half_sinc(tb, theta, sin_th)
-                    tape[b, g, 6] = py
-                    tape[b, g, 7] = (tb - py) * inverse
-                    tape[b, g, 8] = r_y * _half_sinc(sb, theta, sin_sh)
-                    g += 1
-            # the root as a matrix (2/|q|²: orthogonal even where |q| drifted from 1)
-            w, x, y, z = node[0, 0], node[0, 1], node[0, 2], node[0, 3]
+        count = nodes.shape[1]
+        width = nodes.shape[0] - relative.shape[0]
+        for j in range(size):
+            a = below + j
+            node = a + size + 1
+            g = node - width
+            for b in range(count):
+                tb = u[b]
+                sb = 1.0 - tb
+                aw, ax, ay, az = nodes[a, b, 0], nodes[a, b, 1], nodes[a, b, 2], nodes[a, b, 3]
+                rw, rx, ry, rz = (
+                    relative[g, b, 0],
+                    relative[g, b, 1],
+                    relative[g, b, 2],
+                    relative[g, b, 3],
+                )
+                n2 = rx * rx + ry * ry + rz * rz
+                nv = np.sqrt(n2)
+                norm = np.sqrt(rw * rw + n2)
+                theta = 2.0 * angles[0, g, b]
+                cos_th = angles[1, g, b]
+                sin_th = angles[2, g, b]
+                sin_h = nv / norm
+                cos_h = rw / norm
+                r_y = _half_sin_ratio(tb, theta, sin_th, sin_h)
+                # the step (cos tθ/2, sin tθ/2 · a_r), a_r = r_vec/|r_vec|, and a ⊗ step
+                k = r_y / norm
+                sw, sx, sy, sz = cos_th, k * rx, k * ry, k * rz
+                nodes[node, b, 0] = aw * sw - ax * sx - ay * sy - az * sz
+                nodes[node, b, 1] = aw * sx + ax * sw + ay * sz - az * sy
+                nodes[node, b, 2] = aw * sy - ax * sz + ay * sw + az * sx
+                nodes[node, b, 3] = aw * sz + ax * sy - ay * sx + az * sw
+                # the adjoint's coefficients (adjoint_kernel's, folded)
+                sin_sh = sin_h * cos_th - cos_h * sin_th  # sin((1 - t)θ/2)
+                cos_sh = cos_h * cos_th + sin_h * sin_th  # cos((1 - t)θ/2)
+                r_x = _half_sin_ratio(sb, theta, sin_sh, sin_h)
+                px = r_x * cos_th
+                py = r_y * cos_sh
+                d2 = theta * theta
+                inverse = 1.0 / d2 if d2 > 0.0 else 1.0
+                ratio = theta / nv if nv > 0.0 else 0.0
+                tape[b, g, 0] = ratio * rx
+                tape[b, g, 1] = ratio * ry
+                tape[b, g, 2] = ratio * rz
+                tape[b, g, 3] = px
+                tape[b, g, 4] = (sb - px) * inverse
+                tape[b, g, 5] = r_x * _half_sinc(tb, theta, sin_th)
+                tape[b, g, 6] = py
+                tape[b, g, 7] = (tb - py) * inverse
+                tape[b, g, 8] = r_y * _half_sinc(sb, theta, sin_sh)
+
+    @numba.njit(cache=True)
+    def matrices_kernel(q, points):  # pragma: no cover - compiled
+        """Rotation matrices of the quaternions ``q`` ``(S, 4)`` (2/|q|²: orthogonal even
+        where |q| drifted from 1)."""
+        for b in range(q.shape[0]):
+            w, x, y, z = q[b, 0], q[b, 1], q[b, 2], q[b, 3]
             f = 2.0 / (w * w + x * x + y * y + z * z)
             points[b, 0, 0] = 1.0 - f * (y * y + z * z)
             points[b, 1, 1] = 1.0 - f * (x * x + z * z)
@@ -378,7 +427,6 @@ if AVAILABLE:
             points[b, 2, 0] = f * (x * z - w * y)
             points[b, 1, 2] = f * (y * z - w * x)
             points[b, 2, 1] = f * (y * z + w * x)
-        return failed
 
     @numba.njit(cache=True)
     def bezier_adjoint_kernel(cotangent, segment, tape, total, grad):  # pragma: no cover
@@ -576,23 +624,43 @@ def adjoint(tape: KernelTape, w):
 def bezier(control, segment, u):
     """Compiled :meth:`Rotations.fused_bezier`: the points and the backward function.
 
-    ``control`` ``(n_segments, K + 1, 3, 3)``, ``segment`` and ``u`` ``(S,)``.  The tape
-    (nine numbers per geodesic of every tree) stays alive in the closure for the
-    backward pass.
+    ``control`` ``(n_segments, K + 1, 3, 3)``, ``segment`` and ``u`` ``(S,)``.  The trees of
+    all evaluations in quaternions, level by level: per level one compiled pass for the
+    relative rotations, NumPy's vectorised ``arctan2``, ``cos`` and ``sin`` for the angles
+    (several times faster than a compiled scalar loop's), one compiled pass for the points
+    and the tape.  The tape (nine numbers per geodesic of every tree) stays alive in the
+    closure for the backward pass.
     """
     control = np.ascontiguousarray(control, dtype=float)
     segment = np.ascontiguousarray(segment, dtype=np.int64)
     u = np.ascontiguousarray(u, dtype=float)
-    n_segments, count = control.shape[:2]
-    points = np.empty((len(u), 3, 3))
-    tape = np.empty((len(u), count * (count - 1) // 2, 9))
-    if bezier_kernel(control, segment, u, points, tape):
-        raise ValueError(_PI_MESSAGE)
+    n_segments, width = control.shape[:2]
+    count = len(u)
+    geodesics = width * (width - 1) // 2
+    nodes = np.empty((width + geodesics, count, 4))
+    tree_gather_kernel(control, segment, nodes)
+    relative = np.empty((geodesics, count, 4))
+    parts = np.empty((2, geodesics, count))  # |r_vec|, r_w
+    angles = np.empty((3, geodesics, count))  # θ/2, cos(tθ/2), sin(tθ/2)
+    tape = np.empty((count, geodesics, 9))
+    below = 0
+    for size in range(width - 1, 0, -1):
+        if tree_relative_kernel(nodes, below, size, relative, parts):
+            raise ValueError(_PI_MESSAGE)
+        level = slice(below + size + 1 - width, below + 2 * size + 1 - width)
+        half = np.arctan2(parts[0, level], parts[1, level], out=angles[0, level])
+        t_half = half * u
+        np.cos(t_half, out=angles[1, level])
+        np.sin(t_half, out=angles[2, level])
+        tree_step_kernel(nodes, below, size, u, relative, angles, tape)
+        below += size + 1
+    points = np.empty((count, 3, 3))
+    matrices_kernel(nodes[-1], points)
 
     def backward(cotangent):
-        total = np.empty((n_segments, count, 3))
-        grad = np.empty((n_segments, count, 3, 3))
-        bezier_adjoint_kernel(rows(cotangent, (len(u), 3, 3), 2), segment, tape, total, grad)
+        total = np.empty((n_segments, width, 3))
+        grad = np.empty((n_segments, width, 3, 3))
+        bezier_adjoint_kernel(rows(cotangent, (count, 3, 3), 2), segment, tape, total, grad)
         return grad
 
     return points, backward
