@@ -31,3 +31,27 @@ def rows(a, shape: tuple[int, ...], point_ndim: int) -> np.ndarray:
     if a.shape != shape:
         a = np.broadcast_to(a, shape)
     return np.ascontiguousarray(a).reshape(-1, *shape[len(shape) - point_ndim :])
+
+
+def tree_levels(width: int, u: np.ndarray, frames, points, y, x, angles: np.ndarray) -> bool:
+    """Build De Casteljau trees of ``width = K + 1`` control points level by level.
+
+    For each level from the bottom, with ``below`` its first node in the level-major node
+    array and ``size`` its number of geodesics: ``frames(below, size)`` (a compiled pass;
+    true on failure, which stops here and returns false), then, for the level's geodesics
+    ``level``, ``angles[0] = arctan2(y, x)``, ``angles[1] = cos(u·angles[0])``,
+    ``angles[2] = sin(u·angles[0])`` in NumPy's vectorised functions, several times faster
+    than a compiled scalar loop's, then ``points(below, size)`` (a compiled pass).
+    """
+    below = 0
+    for size in range(width - 1, 0, -1):
+        if frames(below, size):
+            return False
+        level = slice(below + size + 1 - width, below + 2 * size + 1 - width)
+        angle = np.arctan2(y[level], x[level], out=angles[0, level])
+        scaled = angle * u
+        np.cos(scaled, out=angles[1, level])
+        np.sin(scaled, out=angles[2, level])
+        points(below, size)
+        below += size + 1
+    return True

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._compiled import numba, rows
+from ._compiled import numba, rows, tree_levels
 
 AVAILABLE = numba is not None
 #: Batches (of rotations) smaller than this stay in NumPy (the call overhead would dominate).
@@ -643,17 +643,16 @@ def bezier(control, segment, u):
     parts = np.empty((2, geodesics, count))  # |r_vec|, r_w
     angles = np.empty((3, geodesics, count))  # θ/2, cos(tθ/2), sin(tθ/2)
     tape = np.empty((count, geodesics, 9))
-    below = 0
-    for size in range(width - 1, 0, -1):
-        if tree_relative_kernel(nodes, below, size, relative, parts):
-            raise ValueError(_PI_MESSAGE)
-        level = slice(below + size + 1 - width, below + 2 * size + 1 - width)
-        half = np.arctan2(parts[0, level], parts[1, level], out=angles[0, level])
-        t_half = half * u
-        np.cos(t_half, out=angles[1, level])
-        np.sin(t_half, out=angles[2, level])
-        tree_step_kernel(nodes, below, size, u, relative, angles, tape)
-        below += size + 1
+    if not tree_levels(
+        width,
+        u,
+        lambda below, size: tree_relative_kernel(nodes, below, size, relative, parts),
+        lambda below, size: tree_step_kernel(nodes, below, size, u, relative, angles, tape),
+        parts[0],
+        parts[1],
+        angles,
+    ):
+        raise ValueError(_PI_MESSAGE)
     points = np.empty((count, 3, 3))
     matrices_kernel(nodes[-1], points)
 

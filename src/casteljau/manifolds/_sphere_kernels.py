@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._compiled import numba, rows
+from ._compiled import numba, rows, tree_levels
 
 AVAILABLE = numba is not None
 #: Batches smaller than this stay in NumPy (the call overhead would dominate: a kernel
@@ -413,19 +413,18 @@ def bezier(control, segment, u):
     tree_gather_kernel(np.ascontiguousarray(control), segment, nodes)
     units = np.empty((geodesics, count, n))
     scalars = np.empty((5, geodesics, count))  # cos d, sin d, d, cos td, sin td
-    below = 0
-    for size in range(width - 1, 0, -1):
-        if tree_frames_kernel(nodes, below, size, units, scalars):
-            raise ValueError(
-                "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
-            )
-        level = slice(below + size + 1 - width, below + 2 * size + 1 - width)
-        angle = np.arctan2(scalars[1, level], scalars[0, level], out=scalars[2, level])
-        t_angle = angle * u
-        np.cos(t_angle, out=scalars[3, level])
-        np.sin(t_angle, out=scalars[4, level])
-        tree_points_kernel(nodes, below, size, units, scalars)
-        below += size + 1
+    if not tree_levels(
+        width,
+        u,
+        lambda below, size: tree_frames_kernel(nodes, below, size, units, scalars),
+        lambda below, size: tree_points_kernel(nodes, below, size, units, scalars),
+        scalars[1],
+        scalars[0],
+        scalars[2:],
+    ):
+        raise ValueError(
+            "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
+        )
 
     def backward(cotangent):
         w = np.zeros(nodes.shape)
