@@ -92,6 +92,16 @@ if AVAILABLE:
         return rw, rx, ry, rz
 
     @numba.njit(cache=True)
+    def _quaternion_product(aw, ax, ay, az, bw, bx, by, bz):
+        """``a ⊗ b``: the quaternion of the rotation ``R(a) R(b)``."""
+        return (
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        )
+
+    @numba.njit(cache=True)
     def _relative(x, y, b, q):  # pragma: no cover - compiled
         """``q = x[b]ᵀ y[b]``, the rotation from ``x[b]`` to ``y[b]``."""
         for i in range(3):
@@ -309,9 +319,9 @@ if AVAILABLE:
         """The relative rotations of one level of the trees, for every evaluation at once.
 
         Geodesic ``g`` (the one that makes node ``K + 1 + g``) from ``a = nodes[below + j]``
-        to ``b = nodes[below + j + 1]`` gets ``relative[g] = ā ⊗ b`` on the hemisphere
-        ``r_w ≥ 0`` and ``parts[:, g] = (|r_vec|, r_w)``, whose ``arctan2`` (NumPy's,
-        vectorised) is θ/2.  Returns the number of angles π (the caller raises).
+        to ``b = nodes[below + j + 1]`` gets ``r = ā ⊗ b`` on the hemisphere ``r_w ≥ 0``:
+        ``relative[g] = r_vec`` and ``parts[:, g] = (|r_vec|, r_w)``, whose ``arctan2``
+        (NumPy's, vectorised) is θ/2.  Returns the number of angles π (the caller raises).
         """
         count = nodes.shape[1]
         width = nodes.shape[0] - relative.shape[0]
@@ -336,19 +346,19 @@ if AVAILABLE:
                 # sin θ < 1e-12 and cos θ < 0, as in _log_row
                 if 2.0 * rw * nv < 1e-12 * norm2 and rw * rw < n2:
                     failed += 1
-                relative[g, b, 0] = rw
-                relative[g, b, 1] = rx
-                relative[g, b, 2] = ry
-                relative[g, b, 3] = rz
+                relative[g, b, 0] = rx
+                relative[g, b, 1] = ry
+                relative[g, b, 2] = rz
                 parts[0, g, b] = nv
                 parts[1, g, b] = rw
         return failed
 
     @numba.njit(cache=True)
-    def tree_step_kernel(nodes, below, size, u, relative, angles, tape):  # pragma: no cover
+    def tree_step_kernel(nodes, below, size, u, relative, parts, angles, tape):  # pragma: no cover
         """The points of one level, ``a ⊗ (cos(tθ/2), sin(tθ/2) a_r)``, and their tape.
 
-        From ``tree_relative_kernel``'s relative rotations and ``angles[:, g]`` = (θ/2,
+        From ``tree_relative_kernel``'s relative rotations (``relative``, ``parts``) and
+        ``angles[:, g]`` = (θ/2,
         cos(tθ/2), sin(tθ/2)).  ``tape[b, g]`` gets what the adjoint needs, folded into nine
         numbers ``(v, px, ax, cx, py, ay, cy)`` with
 
@@ -370,15 +380,10 @@ if AVAILABLE:
                 tb = u[b]
                 sb = 1.0 - tb
                 aw, ax, ay, az = nodes[a, b, 0], nodes[a, b, 1], nodes[a, b, 2], nodes[a, b, 3]
-                rw, rx, ry, rz = (
-                    relative[g, b, 0],
-                    relative[g, b, 1],
-                    relative[g, b, 2],
-                    relative[g, b, 3],
-                )
-                n2 = rx * rx + ry * ry + rz * rz
-                nv = np.sqrt(n2)
-                norm = np.sqrt(rw * rw + n2)
+                rx, ry, rz = relative[g, b, 0], relative[g, b, 1], relative[g, b, 2]
+                nv = parts[0, g, b]
+                rw = parts[1, g, b]
+                norm = np.sqrt(rw * rw + nv * nv)
                 theta = 2.0 * angles[0, g, b]
                 cos_th = angles[1, g, b]
                 sin_th = angles[2, g, b]
@@ -388,10 +393,11 @@ if AVAILABLE:
                 # the step (cos tθ/2, sin tθ/2 · a_r), a_r = r_vec/|r_vec|, and a ⊗ step
                 k = r_y / norm
                 sw, sx, sy, sz = cos_th, k * rx, k * ry, k * rz
-                nodes[node, b, 0] = aw * sw - ax * sx - ay * sy - az * sz
-                nodes[node, b, 1] = aw * sx + ax * sw + ay * sz - az * sy
-                nodes[node, b, 2] = aw * sy - ax * sz + ay * sw + az * sx
-                nodes[node, b, 3] = aw * sz + ax * sy - ay * sx + az * sw
+                qw, qx, qy, qz = _quaternion_product(aw, ax, ay, az, sw, sx, sy, sz)
+                nodes[node, b, 0] = qw
+                nodes[node, b, 1] = qx
+                nodes[node, b, 2] = qy
+                nodes[node, b, 3] = qz
                 # the adjoint's coefficients (adjoint_kernel's, folded)
                 sin_sh = sin_h * cos_th - cos_h * sin_th  # sin((1 - t)θ/2)
                 cos_sh = cos_h * cos_th + sin_h * sin_th  # cos((1 - t)θ/2)
@@ -430,7 +436,7 @@ if AVAILABLE:
 
     @numba.njit(cache=True)
     def bezier_adjoint_kernel(cotangent, segment, tape, total, grad):  # pragma: no cover
-        """The backward pass of ``bezier_kernel``'s trees, summed by segment.
+        """The backward pass of the trees taped by ``tree_step_kernel``, summed by segment.
 
         Evaluation by evaluation, from the root down: the cotangents of a row of the tree
         live in one row of ``K + 1`` axis vectors, updated in place from the right
@@ -439,7 +445,8 @@ if AVAILABLE:
         geodesic ``i`` plus ``w_y`` of geodesic ``i - 1``, as in ``de_casteljau_adjoint``.
         The control points' axis vectors are summed into ``total``
         ``(n_segments, K + 1, 3)`` in the order of the evaluations (as the segment-sum
-        matrix does), and ``grad`` gets them as skew matrices.
+        matrix does), and ``grad`` (``(n_segments·(K + 1), 3, 3)``) gets them as skew
+        matrices.
         """
         count = total.shape[1]
         geodesics = tape.shape[1]
@@ -474,10 +481,7 @@ if AVAILABLE:
                     total[s, i, k] += w[i, k]
         for s in range(total.shape[0]):
             for i in range(count):
-                a0, a1, a2 = total[s, i, 0], total[s, i, 1], total[s, i, 2]
-                grad[s, i, 0, 0] = grad[s, i, 1, 1] = grad[s, i, 2, 2] = 0.0
-                grad[s, i, 2, 1], grad[s, i, 0, 2], grad[s, i, 1, 0] = a0, a1, a2
-                grad[s, i, 1, 2], grad[s, i, 2, 0], grad[s, i, 0, 1] = -a0, -a1, -a2
+                _hat_into(grad, s * count + i, total[s, i, 0], total[s, i, 1], total[s, i, 2])
 
     @numba.njit(cache=True)
     def second_differences_kernel(points, scale, grad, parts):  # pragma: no cover - compiled
@@ -513,18 +517,10 @@ if AVAILABLE:
             den = norm + rw  # ≥ |r|: r_w ≥ 0
             h = 1.0 / np.sqrt(2.0 * norm * den)
             sw, sx, sy, sz = den * h, rx * h, ry * h, rz * h
-            mw = aw * sw - ax * sx - ay * sy - az * sz
-            mx = aw * sx + ax * sw + ay * sz - az * sy
-            my = aw * sy - ax * sz + ay * sw + az * sx
-            mz = aw * sz + ax * sy - ay * sx + az * sw
+            mw, mx, my, mz = _quaternion_product(aw, ax, ay, az, sw, sx, sy, sz)
             # the residual: the axis vector of B_jᵀ mid
             jw, jx, jy, jz = quat[j, 0], quat[j, 1], quat[j, 2], quat[j, 3]
-            ew = jw * mw + jx * mx + jy * my + jz * mz
-            ex = jw * mx - jx * mw - jy * mz + jz * my
-            ey = jw * my + jx * mz - jy * mw - jz * mx
-            ez = jw * mz - jx * my + jy * mx - jz * mw
-            if ew < 0.0:
-                ew, ex, ey, ez = -ew, -ex, -ey, -ez
+            ew, ex, ey, ez = _relative_quaternion(jw, jx, jy, jz, mw, mx, my, mz)
             e_sq = ex * ex + ey * ey + ez * ez
             ev = np.sqrt(e_sq)
             if 2.0 * ew * ev < 1e-12 * (ew * ew + e_sq) and ew * ew < e_sq:
@@ -552,9 +548,7 @@ if AVAILABLE:
                 a0 = (parts[0, j, 0] + parts[1, j, 0]) + parts[2, j, 0]
                 a1 = (parts[0, j, 1] + parts[1, j, 1]) + parts[2, j, 1]
                 a2 = (parts[0, j, 2] + parts[1, j, 2]) + parts[2, j, 2]
-                grad[j, 0, 0] = grad[j, 1, 1] = grad[j, 2, 2] = 0.0
-                grad[j, 2, 1], grad[j, 0, 2], grad[j, 1, 0] = a0, a1, a2
-                grad[j, 1, 2], grad[j, 2, 0], grad[j, 0, 1] = -a0, -a1, -a2
+                _hat_into(grad, j, a0, a1, a2)
         return total, failed
 
 
@@ -639,7 +633,7 @@ def bezier(control, segment, u):
     geodesics = width * (width - 1) // 2
     nodes = np.empty((width + geodesics, count, 4))
     tree_gather_kernel(control, segment, nodes)
-    relative = np.empty((geodesics, count, 4))
+    relative = np.empty((geodesics, count, 3))  # r_vec
     parts = np.empty((2, geodesics, count))  # |r_vec|, r_w
     angles = np.empty((3, geodesics, count))  # θ/2, cos(tθ/2), sin(tθ/2)
     tape = np.empty((count, geodesics, 9))
@@ -647,7 +641,7 @@ def bezier(control, segment, u):
         width,
         u,
         lambda below, size: tree_relative_kernel(nodes, below, size, relative, parts),
-        lambda below, size: tree_step_kernel(nodes, below, size, u, relative, angles, tape),
+        lambda below, size: tree_step_kernel(nodes, below, size, u, relative, parts, angles, tape),
         parts[0],
         parts[1],
         angles,
@@ -659,7 +653,9 @@ def bezier(control, segment, u):
     def backward(cotangent):
         total = np.empty((n_segments, width, 3))
         grad = np.empty((n_segments, width, 3, 3))
-        bezier_adjoint_kernel(rows(cotangent, (count, 3, 3), 2), segment, tape, total, grad)
+        bezier_adjoint_kernel(
+            rows(cotangent, (count, 3, 3), 2), segment, tape, total, grad.reshape(-1, 3, 3)
+        )
         return grad
 
     return points, backward

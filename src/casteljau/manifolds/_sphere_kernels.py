@@ -20,6 +20,10 @@ AVAILABLE = numba is not None
 MIN_BATCH = 8
 #: Fewer evaluations than this go through the tree level by level.
 MIN_TREE = 16
+#: The error of ``Sphere.log`` (and of every path that needs it) at antipodal points.
+ANTIPODAL_MESSAGE = (
+    "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
+)
 
 if AVAILABLE:
 
@@ -348,9 +352,7 @@ def geodesic_tape(x, y, t):
     unit = np.empty_like(xs)
     scalars = np.empty((len(xs), 5))
     if geodesic_tape_kernel(xs, ys, ts, out, unit, scalars):
-        raise ValueError(
-            "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
-        )
+        raise ValueError(ANTIPODAL_MESSAGE)
     return out.reshape(shape), KernelTape(xs, ts, unit, scalars, shape)
 
 
@@ -377,9 +379,7 @@ def second_differences(points, step: float, gradient: bool):
     direction = np.empty((rows - 2, n))
     scalars = np.empty((6, rows - 2))
     if residual_frames_kernel(points, unit, direction, scalars):
-        raise ValueError(
-            "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
-        )
+        raise ValueError(ANTIPODAL_MESSAGE)
     angle = np.empty((3, rows - 2))  # d(mid, B_j), its cosine and sine
     np.arctan2(scalars[1], scalars[0], out=angle[0])
     total = float(np.dot(angle[0], angle[0]))
@@ -403,14 +403,14 @@ def bezier(control, segment, u):
     frames, NumPy's vectorised ``arctan2``, ``cos`` and ``sin`` for the angles, one
     compiled pass for the points; the backward pass in one compiled loop.
     """
-    control = np.asarray(control, dtype=float)
+    control = np.ascontiguousarray(control, dtype=float)
     segment = np.ascontiguousarray(segment, dtype=np.intp)
     u = np.ascontiguousarray(u, dtype=float)
     n_segments, width, n = control.shape
     count = len(u)
     geodesics = width * (width - 1) // 2
     nodes = np.empty((width + geodesics, count, n))
-    tree_gather_kernel(np.ascontiguousarray(control), segment, nodes)
+    tree_gather_kernel(control, segment, nodes)
     units = np.empty((geodesics, count, n))
     scalars = np.empty((5, geodesics, count))  # cos d, sin d, d, cos td, sin td
     if not tree_levels(
@@ -422,9 +422,7 @@ def bezier(control, segment, u):
         scalars[0],
         scalars[2:],
     ):
-        raise ValueError(
-            "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
-        )
+        raise ValueError(ANTIPODAL_MESSAGE)
 
     def backward(cotangent):
         w = np.zeros(nodes.shape)

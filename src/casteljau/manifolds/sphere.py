@@ -61,9 +61,7 @@ class Sphere(Manifold):
         u = y - c * x
         s = np.sqrt(_dot(u, u))
         if np.any((s < 1e-12) & (c[..., 0] < 0)):
-            raise ValueError(
-                "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
-            )
+            raise ValueError(_kernels.ANTIPODAL_MESSAGE)
         s = s[..., None]
         unit = u / np.where(s > 0, s, 1.0)
         return c, s, np.arctan2(s, c), unit
