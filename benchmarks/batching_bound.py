@@ -28,28 +28,16 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from many_tracks import DEFAULT, ibtracs  # the same tracks as the many-tracks benchmark
 
 import casteljau
 from casteljau import FittingProblem, Sphere
-
-DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo_1980.csv"
 
 
 def storm_tracks(path: Path, count: int, rng: np.random.Generator):
     """``count`` IBTrACS tracks (hours, unit vectors), or smooth synthetic ones without the file."""
     if path.exists():
-        import pandas as pd
-
-        table = pd.read_csv(path, usecols=["track_id", "time", "lon", "lat"])
-        out = []
-        for _, group in table.groupby("track_id", sort=False):
-            if len(group) >= 2:
-                hours, _ = casteljau.to_float_times(group["time"].to_numpy(), "h")
-                xyz = casteljau.lonlat_to_sphere(group["lon"].to_numpy(), group["lat"].to_numpy())
-                out.append((hours, xyz))
-            if len(out) == count:
-                break
-        return out, "IBTrACS"
+        return ibtracs(path, count), "IBTrACS"
     out = []
     for _ in range(count):
         m = int(rng.integers(5, 60))
