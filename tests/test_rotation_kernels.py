@@ -181,15 +181,40 @@ def test_fused_paths_leave_small_batches_and_other_n_to_the_generic_path(monkeyp
     control = SO3.random_point(rng, (2, 4))
     few = kernels.MIN_FUSED - 1
     assert SO3.fused_bezier(control, np.zeros(few, int), np.zeros(few)) is None
-    assert SO3.fused_second_differences(SO3.random_point(rng, few), 0.1, True) is None
+    stencils = SO3.random_point(rng, (3, few))
+    assert SO3.fused_second_differences(*stencils, np.ones(few), True) is None
     so4 = Rotations(4)
     many = 2 * kernels.MIN_FUSED
     control4 = so4.random_point(rng, (2, 4))
     assert so4.fused_bezier(control4, np.zeros(many, int), np.zeros(many)) is None
-    assert so4.fused_second_differences(so4.random_point(rng, many), 0.1, True) is None
+    stencils4 = so4.random_point(rng, (3, many))
+    assert so4.fused_second_differences(*stencils4, np.ones(many), True) is None
+    stencils = SO3.random_point(rng, (3, many))
+    assert SO3.fused_second_differences(*stencils, np.ones(many), True) is not None
+    batched = stencils.reshape(3, 2, many // 2, 3, 3)  # not one row per stencil
+    assert SO3.fused_second_differences(*batched, np.ones((2, many // 2)), True) is None
+    left, centre, right = stencils
+    assert SO3.fused_second_differences(left[:1], centre, right, np.ones(many), True) is None
     monkeypatch.setattr(kernels, "AVAILABLE", False)
     assert SO3.fused_bezier(control, np.zeros(many, int), np.zeros(many)) is None
-    assert SO3.fused_second_differences(SO3.random_point(rng, many), 0.1, True) is None
+    assert SO3.fused_second_differences(*stencils, np.ones(many), True) is None
+
+
+def test_no_fused_second_differences_with_numba_switched_off():
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np; from casteljau import Rotations;"
+        "from casteljau.manifolds import _rotation_kernels as k; R = Rotations(3);"
+        "p = R.random_point(np.random.default_rng(0), 200);"
+        "print(k.AVAILABLE, R.fused_second_differences(p, p, p, np.ones(200), True))"
+    )
+    env = {**os.environ, "CASTELJAU_NUMBA": "0"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "None"]
 
 
 def curve_points(kind: str, count: int, rng):
@@ -205,42 +230,111 @@ def curve_points(kind: str, count: int, rng):
     return base @ SO3._expm(path) @ SO3._expm(noise)
 
 
-@pytest.mark.parametrize("kind", ["smooth", "random", "constant"])
-def test_fused_second_differences_match_generic(kind, monkeypatch):
-    from casteljau.objective import second_differences
+def fused_and_generic(monkeypatch, left, centre, right, weight):
+    """``second_differences`` with its gradients through the fused pass, then the generic path."""
+    from casteljau.discretisation import second_differences
 
+    args = (SO3, left, centre, right, weight)
+    assert SO3.fused_second_differences(left, centre, right, weight, False) is not None
+
+    def run():
+        return second_differences(*args, gradient=True), second_differences(*args)
+
+    ((value, grads), (alone, none)), ((value_np, grads_np), _) = both(monkeypatch, run)
+    assert none is None and alone == value
+    return (value, grads), (value_np, grads_np)
+
+
+def assert_agree(fused, generic, weight):
+    """Value to 1e-13 and gradients to 1e-12 relative, above the rounding of the residuals.
+
+    Each residual is known to ~ε absolute either way, so where the residuals are tiny (as
+    for constant points, where they are rounding alone) the agreement is bounded by ε
+    times the weights rather than relative to the (tiny) terms.
+    """
+    (value, grads), (value_np, grads_np) = fused, generic
+    weight = np.broadcast_to(weight, (len(grads_np[0]),))
+    floor = 2e-15 * np.sqrt(value_np * np.sum(weight)) + 1e-30 * np.sum(weight)
+    assert value == pytest.approx(value_np, rel=1e-13, abs=floor)
+    for grad, grad_np in zip(grads, grads_np, strict=True):
+        assert grad.shape == grad_np.shape
+        atol = 1e-12 * np.max(np.abs(grad_np)) + 1e-15 * 2.0 * np.max(weight)
+        np.testing.assert_allclose(grad, grad_np, rtol=0, atol=atol)
+        np.testing.assert_allclose(grad, -np.swapaxes(grad, -1, -2), atol=0)  # skew
+
+
+@pytest.mark.parametrize("kind", ["smooth", "random", "constant"])
+def test_fused_second_differences_of_consecutive_triples(kind, monkeypatch):
+    """The paper's grid: the consecutive triples of equispaced points, weight 1/Δs³."""
     rng = np.random.default_rng(3)
     points = curve_points(kind, 400, rng)
     step = 1.0 / 399
-    assert SO3.fused_second_differences(points, step, False) is not None
+    weight = np.full(398, 1.0 / step**3)
+    left, centre, right = points[:-2], points[1:-1], points[2:]
+    assert_agree(*fused_and_generic(monkeypatch, left, centre, right, weight), weight)
 
-    def run():
-        return second_differences(SO3, points, step, True), second_differences(SO3, points, step)
 
-    ((value, grad), (alone, none)), ((value_np, grad_np), _) = both(monkeypatch, run)
-    assert none is None and alone == value
-    # rounding of the residuals (absolute, ~ε) where they vanish, as for constant points
-    floor = len(points) * 1e-30 / step**3
-    assert value == pytest.approx(value_np, rel=1e-12, abs=floor)
-    # ... and in the gradient times its 2/Δs³ (~1e-8 here for constant points)
-    atol = 1e-12 * np.max(np.abs(grad_np)) + 1e-15 * 2.0 / step**3
-    np.testing.assert_allclose(grad, grad_np, rtol=0, atol=atol)
-    np.testing.assert_allclose(grad, -np.swapaxes(grad, -1, -2), atol=0)  # skew
+def random_stencils(rng, count=500, kind="random"):
+    """Independent stencils: ``left``, ``right`` rotated from ``centre`` about random axes by
+    random angles (``kind="near_pi"``: outer points π - 1e-7 apart), some symmetric (a small
+    residual), some degenerate; random positive weights."""
+    centre = SO3.random_point(rng, count)
+    delta = np.exp(rng.uniform(np.log(1e-3), np.log(1.0), (count, 1)))
+    v, u, w = (delta * rng.standard_normal((count, 3)) for _ in range(3))
+    symmetric = rng.random((count, 1)) < 0.5
+    if kind == "near_pi":  # -a and a with |a| = π/2 - 5e-8, then the centre's own noise
+        v = (np.pi / 2 - 5e-8) * v / np.linalg.norm(v, axis=-1, keepdims=True)
+        symmetric[:] = True
+        u = w = np.zeros((count, 3))
+        centre = centre @ SO3._expm(_hat(1e-2 * rng.standard_normal((count, 3))))
+    left = centre @ SO3._expm(_hat(np.where(symmetric, -v + 0.1 * u, u)))
+    right = centre @ SO3._expm(_hat(np.where(symmetric, v + 0.1 * w, w)))
+    left[:3] = right[:3] = centre[:3]  # all three the same rotation
+    left[3:6] = right[3:6]  # a zero-length outer geodesic
+    weight = np.exp(rng.uniform(-3.0, 3.0, count))
+    return left, centre, right, weight
+
+
+@pytest.mark.parametrize("kind", ["random", "near_pi"])
+def test_fused_second_differences_of_random_stencils(kind, monkeypatch):
+    left, centre, right, weight = random_stencils(np.random.default_rng(7), kind=kind)
+    assert_agree(*fused_and_generic(monkeypatch, left, centre, right, weight), weight)
+
+
+def test_fused_second_differences_take_non_contiguous_views():
+    left, centre, right, weight = random_stencils(np.random.default_rng(8), 300)
+    value, grads = SO3.fused_second_differences(left, centre, right, weight, True)
+    # strided, transposed-layout and read-only inputs: the same numbers
+    wide = np.zeros((300, 3, 5))
+    wide[..., 1:4] = right
+    frozen = centre.copy()
+    frozen.flags.writeable = False
+    stacked = np.zeros((600, 2))
+    stacked[::2] = weight[:, None]
+    views = (np.asfortranarray(left), frozen, wide[..., 1:4], stacked[::2, 0])
+    assert not views[0].flags.c_contiguous and not views[2].flags.c_contiguous
+    value_v, grads_v = SO3.fused_second_differences(*views, True)
+    assert value_v == value
+    for grad, grad_v in zip(grads, grads_v, strict=True):
+        np.testing.assert_array_equal(grad_v, grad)
 
 
 def test_fused_second_differences_raise_at_angle_pi():
-    rng = np.random.default_rng(4)
-    points = curve_points("smooth", 200, rng)
+    from casteljau.discretisation import second_differences
+
+    left, centre, right, weight = random_stencils(np.random.default_rng(4), 200)
     flip = np.diag([1.0, -1.0, -1.0])
-    midpoint = points.copy()
-    midpoint[102] = midpoint[100] @ flip  # the geodesic from B_100 to B_102
-    residual = points.copy()
-    residual[99] = residual[101] = np.eye(3)
-    residual[100] = flip  # the midpoint of B_99 and B_101 is π from B_100
-    for bad in (midpoint, residual):
+    outer = right.copy()
+    outer[100] = left[100] @ flip  # the geodesic from left to right
+    residual = (left.copy(), centre.copy(), right.copy())
+    residual[0][101] = residual[2][101] = np.eye(3)
+    residual[1][101] = flip  # the midpoint of left and right is π from the centre
+    for bad in ((left, centre, outer), residual):
         for gradient in (False, True):
             with pytest.raises(ValueError, match="angle of π"):
-                SO3.fused_second_differences(bad, 0.01, gradient)
+                SO3.fused_second_differences(*bad, weight, gradient)
+            with pytest.raises(ValueError, match="angle of π"):
+                second_differences(SO3, *bad, weight, gradient)
 
 
 @pytest.mark.parametrize("samples", [201, 1601])

@@ -68,9 +68,17 @@ def test_lbfgs_needs_ten_times_fewer_iterations_than_gradient_descent(name):
 @pytest.mark.parametrize("solver", ["lbfgs", "cg"])
 @pytest.mark.parametrize("name", ["S2-lam1", "Fig10", "SO3"])
 def test_accepted_iterates_never_increase_the_cost(name, solver):
-    costs = np.asarray(run(name, solver).history["cost"])
+    result = run(name, solver)
+    costs = np.asarray(result.history["cost"])
+    floor = np.asarray(result.history["floor"][1:])
     assert len(costs) > 3
-    assert np.all(np.diff(costs) <= 0)
+    rise = np.diff(costs)
+    # line-searched steps never raise the cost; steps below its rounding floor (found by
+    # the slope alone) raise it by no more than the problem's own estimate of that noise
+    assert np.all(rise[~floor] <= 0)
+    noise = np.array([result.problem.cost_noise(c) for c in costs[:-1]])
+    assert np.all(rise[floor] <= noise[floor])
+    assert np.max(rise[floor], initial=0.0) < 1e-11 * costs[-1]
 
 
 @pytest.mark.parametrize("solver", ["lbfgs", "cg", "gradient_descent"])

@@ -1,5 +1,7 @@
 """The optional compiled sphere kernels agree with the NumPy formulas they replace."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -65,11 +67,47 @@ def test_large_problem_same_cost_and_gradient_with_and_without_kernels(monkeypat
     np.testing.assert_allclose(g, g_np, atol=1e-5 * np.abs(g_np).max())
 
 
+# -- the fused second differences: weighted stencils (left, centre, right) ----------------
+
+
+def fused_and_numpy(monkeypatch, manifold, left, centre, right, weight):
+    """``second_differences`` with its gradients through the fused hook, then in NumPy alone."""
+    from casteljau.discretisation import second_differences
+
+    args = (manifold, left, centre, right, weight)
+    assert manifold.fused_second_differences(left, centre, right, weight, False) is not None
+    value, grads = second_differences(*args, gradient=True)
+    alone, none = second_differences(*args)
+    assert none is None and alone == value
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    try:
+        assert manifold.fused_second_differences(left, centre, right, weight, True) is None
+        return (value, grads), second_differences(*args, gradient=True)
+    finally:
+        monkeypatch.setattr(kernels, "AVAILABLE", True)
+
+
+def assert_agree(fused, generic, weight):
+    """Value to 1e-13 and gradients to 1e-12 relative, above the rounding of the residuals.
+
+    Each residual angle is known to ~ε absolute either way (the two paths compute the
+    midpoint by different formulas), so where the residuals are tiny the agreement is
+    bounded by ε times the weights rather than relative to the (tiny) terms.
+    """
+    (value, grads), (value_np, grads_np) = fused, generic
+    weight = np.broadcast_to(weight, (len(grads_np[0]),))
+    floor = 2e-15 * np.sqrt(value_np * np.sum(weight)) + 1e-30 * np.sum(weight)
+    assert value == pytest.approx(value_np, rel=1e-13, abs=floor)
+    for grad, grad_np in zip(grads, grads_np, strict=True):
+        assert grad.shape == grad_np.shape
+        atol = 1e-12 * np.max(np.abs(grad_np)) + 1e-15 * 2.0 * np.max(weight)
+        np.testing.assert_allclose(grad, grad_np, rtol=0, atol=atol)
+
+
 @pytest.mark.parametrize("dim", [2, 5])
 @pytest.mark.parametrize("spread", [1e-4, 0.3])
-def test_fused_second_differences_match_the_composed_maps(dim, spread, monkeypatch):
-    from casteljau.objective import second_differences
-
+def test_fused_second_differences_of_consecutive_triples(dim, spread, monkeypatch):
+    """The paper's grid: the consecutive triples of equispaced points, weight 1/Δs³."""
     rng = np.random.default_rng(dim)
     S = Sphere(dim)
     # a smooth random curve, equispaced samples, plus a stretch of identical points
@@ -80,24 +118,101 @@ def test_fused_second_differences_match_the_composed_maps(dim, spread, monkeypat
     points = S.project(points)
     points[100:104] = points[100]
     step = 1.0 / 1600
-    value, grad = second_differences(S, points, step, gradient=True)
-    alone, none = second_differences(S, points, step)
-    assert none is None and alone == value
-    monkeypatch.setattr(kernels, "AVAILABLE", False)
-    value_np, grad_np = second_differences(S, points, step, gradient=True)
-    np.testing.assert_allclose(value, value_np, rtol=1e-12)
-    scale = np.max(np.abs(grad_np))
-    np.testing.assert_allclose(grad, grad_np, rtol=0, atol=1e-10 * scale)
+    weight = np.full(1599, 1.0 / step**3)
+    left, centre, right = points[:-2], points[1:-1], points[2:]
+    assert_agree(*fused_and_numpy(monkeypatch, S, left, centre, right, weight), weight)
+
+
+def random_stencils(S, rng, count=700):
+    """Independent stencils: ``left``, ``right`` along random tangents of ``centre`` at random
+    distances, some symmetric (a small residual), some degenerate; random positive weights."""
+    centre = S.random_point(rng, count)
+    delta = np.exp(rng.uniform(np.log(1e-3), np.log(0.5), (count, 1)))
+    v = delta * S.random_tangent(centre, rng)
+    u = delta * S.random_tangent(centre, rng)
+    w = delta * S.random_tangent(centre, rng)
+    symmetric = rng.random((count, 1)) < 0.5
+    left = S.exp(centre, np.where(symmetric, -v + 0.1 * delta * u, u))
+    right = S.exp(centre, np.where(symmetric, v + 0.1 * delta * w, w))
+    left[:3] = right[:3] = centre[:3]  # all three the same point
+    left[3:6] = right[3:6]  # a zero-length outer geodesic
+    weight = np.exp(rng.uniform(-3.0, 3.0, count))
+    return left, centre, right, weight
+
+
+@pytest.mark.parametrize("dim", [2, 5])
+def test_fused_second_differences_of_random_stencils(dim, monkeypatch):
+    S = Sphere(dim)
+    left, centre, right, weight = random_stencils(S, np.random.default_rng(20 + dim))
+    assert_agree(*fused_and_numpy(monkeypatch, S, left, centre, right, weight), weight)
+
+
+def test_fused_second_differences_take_non_contiguous_views():
+    rng = np.random.default_rng(5)
+    S = Sphere(3)
+    left, centre, right, weight = random_stencils(S, rng, 300)
+    value, grads = S.fused_second_differences(left, centre, right, weight, True)
+    # strided, Fortran-ordered and read-only inputs: the same numbers
+    wide = np.zeros((300, 7))
+    wide[:, 1:5] = right
+    frozen = centre.copy()
+    frozen.flags.writeable = False
+    stacked = np.zeros((600, 4))
+    stacked[::2] = weight[:, None]
+    views = (np.asfortranarray(left), frozen, wide[:, 1:5], stacked[::2, 0])
+    assert not views[0].flags.c_contiguous and not views[2].flags.c_contiguous
+    value_v, grads_v = S.fused_second_differences(*views, True)
+    assert value_v == value
+    for grad, grad_v in zip(grads, grads_v, strict=True):
+        np.testing.assert_array_equal(grad_v, grad)
 
 
 def test_fused_second_differences_raise_on_antipodal_points():
-    from casteljau.objective import second_differences
+    from casteljau.discretisation import second_differences
 
     S = Sphere(2)
-    points = S.random_point(np.random.default_rng(1), 600)
-    points[11] = -points[9]
-    with pytest.raises(ValueError, match="antipodal"):
-        second_differences(S, points, 0.01, gradient=True)
+    rng = np.random.default_rng(1)
+    left, centre, right, weight = random_stencils(S, rng, 600)
+    outer = right.copy()
+    outer[11] = -left[11]  # the outer points' geodesic is undefined
+    residual = centre.copy()
+    residual[12] = -S.geodesic(left[12], right[12], 0.5)  # the midpoint is the antipode
+    for bad in ((left, centre, outer), (left, residual, right)):
+        for gradient in (False, True):
+            with pytest.raises(ValueError, match="antipodal"):
+                S.fused_second_differences(*bad, weight, gradient)
+            with pytest.raises(ValueError, match="antipodal"):
+                second_differences(S, *bad, weight, gradient)
+
+
+def test_fused_second_differences_leave_other_arguments_to_numpy(monkeypatch):
+    S = Sphere(2)
+    left, centre, right, weight = random_stencils(S, np.random.default_rng(2), 40)
+    assert S.fused_second_differences(left, centre, right, weight, True) is not None
+    few = kernels.MIN_BATCH - 1
+    short = (a[:few] for a in (left, centre, right, weight))
+    assert S.fused_second_differences(*short, True) is None
+    batched = (a.reshape(2, 20, 3) for a in (left, centre, right))  # not one row per stencil
+    assert S.fused_second_differences(*batched, weight.reshape(2, 20), True) is None
+    assert S.fused_second_differences(left[:1], centre, right, weight, True) is None  # broadcast
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    assert S.fused_second_differences(left, centre, right, weight, True) is None
+
+
+def test_no_fused_second_differences_with_numba_switched_off():
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np; from casteljau import Sphere;"
+        "from casteljau.manifolds import _sphere_kernels as k; S = Sphere(2);"
+        "p = S.random_point(np.random.default_rng(0), 50);"
+        "print(k.AVAILABLE, S.fused_second_differences(p, p, p, np.ones(50), True))"
+    )
+    env = {**os.environ, "CASTELJAU_NUMBA": "0"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "None"]
 
 
 @pytest.mark.parametrize("dim", [2, 4])

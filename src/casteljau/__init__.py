@@ -30,13 +30,15 @@ from .convert import (
 )
 from .curve import BezierCurve
 from .fit import FitResult, fit, interpolate
+from .influence import influence_trace
 from .io import load, save
+from .lam_search import LamSearch
 from .manifolds import *  # noqa: F403
 from .manifolds import __all__ as _manifolds
 from .many import TrackError, fit_many
 from .objective import FittingProblem, acceleration
+from .paths import PathResult, fit_path
 from .results_store import curve_from_row, load_curves, read_results
-from .smoothing import LamSearch, PathResult, fit_path, influence_trace
 from .solvers import SolverResult, minimize
 
 __version__ = "0.1.0"

@@ -16,9 +16,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .convert import prepare_inputs
 from .curve import BezierCurve
 from .manifolds.base import Manifold
 from .manifolds.euclidean import Euclidean
+from .objective import FittingProblem
+from .result import FitResult, solve
 from .validation import check_data, check_manifold, check_on_manifold
 
 
@@ -84,8 +87,6 @@ def tangent_space_fit(
     BezierCurve
         On ``manifold``, with the knots (and origin) of the Euclidean fit.
     """
-    from .fit import fit
-
     manifold = check_manifold(manifold)
     data = check_data(manifold, data)
     q = data[0] if base is None else check_on_manifold(manifold, np.asarray(base, float), "base")
@@ -102,18 +103,9 @@ def tangent_space_fit(
         ) from error
     if not np.all(np.isfinite(logs)):
         raise ValueError("tangent_space_fit: log at the base point is not finite (cut locus)")
-    result = fit(
-        Euclidean(D),
-        logs,
-        t,
-        lam=lam,
-        degree=degree,
-        samples=samples,
-        knots=knots,
-        segments=segments,
-        weights=weights,
-    )
-    flat = result.curve
+    flat = euclidean_fit(
+        logs, t, lam, degree, samples, knots=knots, segments=segments, weights=weights
+    ).curve
     vectors = flat.control_points.reshape(*flat.control_points.shape[:2], *shape)
     vectors = manifold.to_tangent(q, vectors)
     control = manifold.exp(q, vectors)
@@ -122,3 +114,29 @@ def tangent_space_fit(
     curve = BezierCurve(manifold, control, flat.knots, origin=flat.origin)
     curve.time_axis = getattr(flat, "time_axis", None)
     return curve
+
+
+def euclidean_fit(
+    values: ArrayLike,
+    t: ArrayLike | None = None,
+    lam: float = 10.0,
+    degree: int = 3,
+    samples: int | None = None,
+    **problem_options,
+) -> FitResult:
+    """The model's optimum for vectors ``values`` ``(m, D)`` on ``Euclidean(D)``, at a given λ.
+
+    The flat fit behind the tangent-space and blended baselines: on ℝᴰ the objective is
+    quadratic and the preconditioned solver ends in one or two steps.  ``t`` as for
+    :func:`casteljau.fit` (numbers or dates/times in hours); ``problem_options`` are
+    ``knots``, ``segments``, ``weights`` of :class:`~casteljau.objective.FittingProblem`.
+    """
+    values = np.asarray(values, dtype=float)
+    space = Euclidean(values.shape[1])
+    values, t, axis = prepare_inputs(space, values, t)
+    if problem_options.get("knots") is not None:
+        problem_options["knots"] = axis.to_float(problem_options["knots"])
+    problem = FittingProblem(
+        space, values, t, lam=lam, degree=degree, samples=samples, **problem_options
+    )
+    return solve(problem, problem.initial_point(), time_axis=axis)

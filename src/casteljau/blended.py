@@ -99,9 +99,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .baselines import euclidean_fit
 from .curve import BezierCurve, C1Layout, TimedCurve, bernstein, locate
 from .manifolds.base import Array, Manifold
-from .manifolds.euclidean import Euclidean
 from .validation import (
     check_count,
     check_data,
@@ -168,7 +168,7 @@ class BlendedSpline(TimedCurve):
         right: Array,
         lam: float,
         weights: Array,
-        samples: int,
+        samples: int | None,
     ):
         self.manifold = manifold
         self.data = frozen(data)
@@ -178,7 +178,7 @@ class BlendedSpline(TimedCurve):
         self.right = frozen(right)
         self.lam = float(lam)
         self.weights = frozen(weights)
-        self.samples = int(samples)
+        self.samples = None if samples is None else int(samples)
         self.gma_control_points = frozen(self._gma_control_points())
         layout = C1Layout(self.knots, self.degree, interpolation=False)
         control = layout.control_points(
@@ -256,7 +256,8 @@ class BlendedSpline(TimedCurve):
         r"""``(A, data term)`` of the blended curve itself (not of :attr:`bezier`).
 
         :math:`A` is the discrete acceleration of :func:`casteljau.objective.acceleration`
-        at ``samples`` equispaced times (default :attr:`samples`), the data term
+        (at ``samples`` equispaced times, default :attr:`samples`; ``None``: per segment),
+        the data term
         :math:`\frac\lambda2\sum_i w_i d(\mathbf B(t_i), d_i)^2` (default λ :attr:`lam`;
         0 for λ = ∞, where the curve interpolates).
         """
@@ -322,8 +323,6 @@ def blended_spline(
     -------
     BlendedSpline
     """
-    from .fit import fit
-
     manifold = check_manifold(manifold)
     data = check_data(manifold, data)
     m = len(data)
@@ -356,16 +355,7 @@ def blended_spline(
     # The weights W of the Euclidean optimum, linear in the data: the optimum for the
     # unit vectors e_0, …, e_{m-1} of ℝᵐ as data (control point l of segment i is
     # Σ_j W[i, l, j] v_j for data v_j in any vector space).
-    unit = fit(
-        Euclidean(m),
-        np.eye(m),
-        relative,
-        lam=lam,
-        degree=degree,
-        samples=samples,
-        knots=relative,
-        weights=weights,
-    )
+    unit = euclidean_fit(np.eye(m), relative, lam, degree, samples, knots=relative, weights=weights)
     W = np.asarray(unit.curve.control_points)  # (n, K + 1, m)
     n, shape = m - 1, manifold.point_shape
     left = np.empty((n, degree + 1, *shape))
@@ -429,9 +419,8 @@ def blended_fit(
 def blended_start(problem) -> Array:
     """Free points of the blended Bézier curve for a :class:`~casteljau.objective.FittingProblem`.
 
-    ``fit(..., init="blended")``.  The problem's knots must be its data times (the default
-    for up to :data:`~casteljau.knots.MAX_KNOTS_AT_DATA` evenly spread points, and always
-    for interpolation); ``ValueError`` otherwise.
+    ``fit(..., init="blended")``.  The problem's knots must be its data times (the
+    default); ``ValueError`` otherwise.
     """
     knots, t = problem.layout.knots, np.asarray(problem.t) - problem.origin
     if knots.shape != t.shape or np.max(np.abs(knots - t)) > 1e-12 * float(np.ptp(knots)):

@@ -136,13 +136,19 @@ def add_fit_parser(sub) -> None:
     p.add_argument("--time", required=True, metavar="TIME", help="time column (ISO or numbers)")
     p.add_argument("--id", metavar="ID", help="track id column: one fit per track")
     p.add_argument(
-        "--lam", type=float, default=10.0, help="data weight λ (default 10; inf interpolates)"
+        "--lam",
+        type=_lam_argument,
+        default="gcv",
+        metavar="LAM",
+        help="data weight λ per track: gcv (default: generalised cross-validation), cv "
+        "(leave-one-out cross-validation), or a number ≥ 0 in the unit of --time-unit "
+        "(inf interpolates)",
     )
     p.add_argument(
         "--segments",
         type=int,
-        help="Bézier segments per track (default: one per "
-        "data interval up to 50 points, then about one per 10 points)",
+        help="Bézier segments per track, at equally spaced knots (default: one between "
+        "every two distinct times, as smoothing splines have them)",
     )
     p.add_argument("--degree", type=int, default=3, help="degree of the segments (default 3)")
     p.add_argument(
@@ -290,6 +296,22 @@ def _track_points(args, frame, columns, manifold):
     return as_manifold_points(manifold, values), None
 
 
+def _lam_argument(text: str) -> float | str:
+    """``--lam``: ``gcv``, ``cv`` or a number ≥ 0 (``inf`` interpolates)."""
+    key = text.strip().lower()
+    if key in ("gcv", "cv"):
+        return key
+    try:
+        value = float(key)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected gcv, cv or a number ≥ 0 (inf interpolates), got {text!r}"
+        ) from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be ≥ 0 (inf interpolates), got {text!r}")
+    return value
+
+
 def _resample_times(args, curve, axis):
     lo, hi = curve.domain
     if args.every is None:
@@ -378,7 +400,6 @@ def _fit_all(args, manifold, tracks):
     if not tracks:
         return
     segments = args.segments
-    samples = None if segments is None else max(1601, 4 * args.degree * segments + 1)
     try:
         run = fit_many(
             manifold,
@@ -392,7 +413,6 @@ def _fit_all(args, manifold, tracks):
             progress=False,  # the command's own progress counts the skipped tracks too
             lam=args.lam,
             degree=args.degree,
-            samples=samples,
             segments=segments,
             time_unit=args.time_unit,
         )
@@ -441,8 +461,6 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
         raise UsageError(f"--degree must be at least 2, got {args.degree}")
     if args.segments is not None and args.segments < 1:
         raise UsageError(f"--segments must be at least 1, got {args.segments}")
-    if not args.lam >= 0:
-        raise UsageError(f"--lam must be ≥ 0 (inf interpolates), got {args.lam}")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
     if args.workers is not None and args.scheduler is not None:
@@ -591,7 +609,8 @@ def _plot(args, results, data, times, manifold) -> None:
         from .plot import plot_lonlat
 
         ax = plot_lonlat(results, data=data, legend=len(results) <= 12)
-        ax.set_title(f"{len(results)} tracks (dots) and their fits (lines), λ = {args.lam:g}")
+        lam = args.lam if isinstance(args.lam, str) else f"{args.lam:g}"
+        ax.set_title(f"{len(results)} tracks (dots) and their fits (lines), λ = {lam}")
         fig = ax.figure
     else:
         fig, axes = plt.subplots(

@@ -23,8 +23,8 @@ from .baselines import tangent_space_fit
 from .blended import blended_fit
 from .fit import fit, interpolate
 from .manifolds import Euclidean, Rotations, Sphere
+from .paths import fit_path
 from .plot import CURVE_COLOR, DATA_COLOR, plot_frames, plot_speed, plot_sphere, save_figure
-from .smoothing import fit_path
 
 FIGURES = ("fig7", "fig8", "fig9", "fig10", "fig11")
 FIG9_LAMS = (10.0, 1.0, 0.1, 0.01, 0.001)

@@ -184,7 +184,7 @@ def _summary(result: Any) -> dict | None:
     summary = {
         "lam": _float(getattr(problem, "lam", None)),
         "degree": int(result.curve.degree),
-        "samples": None if problem is None else int(problem.samples),
+        "samples": None if problem is None or problem.samples is None else int(problem.samples),
         "data_points": None if problem is None else len(problem.data),
         "interpolation": None if problem is None else bool(problem.interpolation),
         "cost": _float(result.cost),

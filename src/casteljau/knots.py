@@ -1,22 +1,13 @@
-r"""The default knots and samples of a fit, and the merging of repeated data times.
+r"""The default knots of a fit, and the merging of repeated data times.
 
-Default knots (neither ``knots`` nor ``segments`` given), as smoothing splines have them:
-one knot at every distinct data time, so that adding a point adds a segment and the fit
-changes little (no threshold where the number of segments drops).  Two adjustments keep
-the problem well conditioned, since the C¹ condition extrapolates the control points
-over a junction by the ratio of the adjacent segment lengths:
-
-* a knot closer than :data:`MIN_KNOT_STEP` × the median step to the previous one is
-  dropped (those data then lie inside a segment, and are fitted there);
-* a step longer than :data:`MAX_KNOT_STEP` × the median step (a gap in the data) is
-  split into equal parts no longer than that.  Knots without data do not change the
-  flat optimum (in a gap it is the same cubic), only the conditioning.
-
-Every default segment is then between ¼ and 4 median steps long, so adjacent lengths
-differ by at most 16× (below the warning's :data:`~casteljau.objective.MAX_STEP_RATIO`).
-With more than :data:`MAX_KNOTS_AT_DATA` distinct times the knots are that many segments
-at quantiles of the distinct times (adjusted in the same way).  Interpolation keeps its
-knots at the data times exactly: every junction is a data point.
+Default knots (neither ``knots`` nor ``segments`` given), as R's
+``smooth.spline(all.knots=TRUE)`` and ``scipy.interpolate.make_smoothing_spline`` have
+them: one knot at every distinct data time, whatever their spacing.  With the
+per-segment discretisation of the acceleration (:mod:`casteljau.discretisation`) the
+optimum on ℝⁿ is then the natural cubic smoothing spline exactly, and adding a point adds
+a segment, so the fit changes little.  Short segments next to long ones make the C¹ map
+extrapolate by the ratio of their lengths; the flat preconditioner absorbs that
+(``benchmarks/gap_ratio.py`` measures iterations and accuracy at gap ratios 1 to 10⁵).
 
 Repeated times: when the knots sit at the data (the default rule), the points sharing a
 time are first merged into their weighted Riemannian mean, their weights summed, as R's
@@ -30,76 +21,15 @@ import numpy as np
 
 from .manifolds.base import Array, Manifold
 
-#: Up to this many segments the default knots are the distinct data times; beyond, this
-#: many segments at quantiles of the times.
-MAX_KNOTS_AT_DATA = 1000
-
-#: Default knots closer than this fraction of the median step to the previous one are dropped.
-MIN_KNOT_STEP = 0.25
-
-#: Default steps longer than this multiple of the median step are split into equal parts.
-MAX_KNOT_STEP = 4.0
-
-#: Least number of acceleration samples of the default rule (the paper's N = 1601).
-MIN_SAMPLES = 1601
-
-#: Acceleration samples per segment of the default rule.
-SAMPLES_PER_SEGMENT = 8
-
 
 def default_segments(m: int) -> int:
-    """Number of default segments for ``m`` distinct, evenly spread data times.
-
-    ``min(m - 1, MAX_KNOTS_AT_DATA)``: one segment between consecutive times, at most
-    :data:`MAX_KNOTS_AT_DATA`.  Uneven times can give a few more or fewer
-    (:func:`default_knots`).
-    """
-    return int(max(1, min(m - 1, MAX_KNOTS_AT_DATA)))
+    """Number of default segments for ``m`` distinct data times: ``m - 1`` (at least 1)."""
+    return int(max(1, m - 1))
 
 
 def default_knots(times: Array) -> Array:
-    """The default knots for strictly increasing ``times`` (see the module docstring)."""
-    u = np.asarray(times, dtype=float)
-    n = len(u) - 1
-    if n > MAX_KNOTS_AT_DATA:
-        u = np.interp(np.linspace(0.0, n, MAX_KNOTS_AT_DATA + 1), np.arange(n + 1.0), u)
-    if len(u) <= 2:
-        return u.copy()
-    h = float(np.median(np.diff(u)))
-    short = MIN_KNOT_STEP * h
-    kept = [u[0]]
-    for s in u[1:-1]:
-        if s - kept[-1] >= short:
-            kept.append(s)
-    if u[-1] - kept[-1] < short and len(kept) > 1:
-        kept.pop()
-    kept.append(u[-1])
-    kept = np.array(kept)
-    steps = np.diff(kept)
-    parts = np.maximum(1, np.ceil(steps / (MAX_KNOT_STEP * h) * (1 - 1e-12))).astype(int)
-    if np.all(parts == 1):
-        return kept
-    pieces = [kept[:1]]
-    for a, step, k in zip(kept[:-1], steps, parts, strict=True):
-        pieces.append(a + step * np.arange(1, k + 1) / k)
-    out = np.concatenate(pieces)
-    out[-1] = kept[-1]
-    return out
-
-
-def default_samples(knots: Array, degree: int) -> int:
-    r"""Acceleration samples ``N`` when none are given, growing with the segments.
-
-    ``max(1601, 8 n + 1, min(2 T/h_min + 1, 32 n + 1))`` for ``n`` segments over a span
-    ``T`` with shortest segment ``h_min`` (and at least ``degree · n + 1``): the paper's
-    N = 1601 up to 200 segments, eight samples per segment beyond, and about two samples in
-    the shortest segment.
-    """
-    steps = np.diff(np.asarray(knots, dtype=float))
-    n = len(steps)
-    span = float(np.sum(steps))
-    shortest = int(np.ceil(min(2.0 * span / float(np.min(steps)), 32.0 * n))) + 1
-    return int(max(MIN_SAMPLES, SAMPLES_PER_SEGMENT * n + 1, degree * n + 1, shortest))
+    """The default knots for strictly increasing ``times``: the times themselves."""
+    return np.array(times, dtype=float)
 
 
 def riemannian_mean(

@@ -3,19 +3,15 @@ r"""The fitting objective: discrete mean squared acceleration plus a data term.
 .. math::
 
     F(\mathbf b) = A(\mathbf b) + \frac{\lambda}{2}\sum_i w_i\, d\big(\mathbf B(t_i), d_i\big)^2,
-    \qquad
-    A(\mathbf b) = \sum_{j=1}^{N-2}
-        \frac{d\big(\operatorname{mid}(\mathbf B(s_{j-1}), \mathbf B(s_{j+1})),
-                    \mathbf B(s_j)\big)^2}{\Delta s^3},
 
-with :math:`N` equispaced samples :math:`s_j = t_0 + j\Delta s`,
-:math:`\Delta s = (t_n - t_0)/(N-1)`, endpoints included (paper, eqs. (6), (7), (22)).
-As in the paper's printed numbers (and the public Julia port) there is **no
-factor 2** inside the distance, although eq. (6) writes :math:`d_2 = 2d(c, y)`:
-so :math:`A \approx \tfrac14\int\|\ddot{\mathbf B}\|^2`, and on ℝⁿ the optimum is
-the natural cubic smoothing spline of ``scipy.interpolate.make_smoothing_spline``
-with ``lam = 1/(2λ)``.  λ = ∞ means interpolation: the junctions are fixed to the
-data and only :math:`A` is minimised (eq. (23)).
+with :math:`A` the discrete acceleration of :mod:`casteljau.discretisation`: by default
+second differences at Gauss nodes inside every segment (exact on ℝⁿ for cubics, so that
+the optimum is the natural cubic smoothing spline with ``lam = 1/(2λ)`` of
+``scipy.interpolate.make_smoothing_spline`` at any spacing of the times), or with
+``samples=N`` the paper's N equispaced samples (eqs. (6), (7), (22)), for reproduction.
+As in the paper's printed numbers there is no factor 2 inside the distance, so
+:math:`A \approx \tfrac14\int\|\ddot{\mathbf B}\|^2`.  λ = ∞ means interpolation: the
+junctions are fixed to the data and only :math:`A` is minimised (eq. (23)).
 
 The gradient is computed in closed form, in reverse mode: the gradients of the
 squared distances, then the adjoint differentials of the midpoints, then the
@@ -24,7 +20,7 @@ De Casteljau tree of every sample, then the C¹ map (paper, sections 3–4).
 
 from __future__ import annotations
 
-import warnings
+import copy
 from functools import cached_property
 
 import numpy as np
@@ -37,17 +33,12 @@ from .curve import (
     locate,
     segment_sum_matrix,
 )
+from .discretisation import DEFAULT_PANELS, AccelerationRule
 from .initial import start_curve
-from .knots import (
-    MAX_KNOTS_AT_DATA,
-    default_knots,
-    default_samples,
-    default_segments,
-    merge_repeated,
-)
-from .manifolds.base import Array, Manifold, adjoint_with_tape
+from .knots import default_knots, merge_repeated
+from .manifolds.base import Array, Manifold
 from .manifolds.power import Power
-from .preconditioner import FlatPreconditioner
+from .preconditioner import FlatModel, FlatPreconditioner
 from .validation import (
     check_count,
     check_data,
@@ -63,54 +54,46 @@ from .validation import (
 )
 
 
-def second_differences(
-    manifold: Manifold, points: Array, step: float, gradient: bool = False
-) -> tuple[float, Array | None]:
-    """``(A, grad)``: the discrete acceleration of equispaced curve points and its gradient
-    with respect to them (``None`` unless ``gradient``).
-
-    The manifold's compiled pass where it has one
-    (:meth:`~casteljau.manifolds.Manifold.fused_second_differences`), else composed here
-    from its maps.
-    """
-    fused = manifold.fused_second_differences(points, step, gradient)
-    if fused is not None:
-        return fused
-    mid, tape = manifold.geodesic_tape(points[:-2], points[2:], 0.5)
-    residual = manifold.log(points[1:-1], mid)  # d(mid, B_j) = ‖residual‖
-    value = float(np.sum(manifold.inner(points[1:-1], residual, residual))) / step**3
-    if not gradient:
-        return value, None
-    # grad of d² is -2 log
-    grad = np.zeros(points.shape)
-    scale = 2.0 / step**3
-    grad[1:-1] = -scale * residual
-    # The cotangent at the midpoint is -scale·log_mid(B_j), the residual carried along its own
-    # geodesic.  Computing it by transport from the residual, rather than by a second log,
-    # keeps the two ends of every term consistent: their rounding errors (absolute, O(ε))
-    # then cancel in the second-difference structure instead of being amplified by 1/Δs³.
-    w_mid = scale * manifold.transport(points[1:-1], mid, residual)
-    w_start, w_end = adjoint_with_tape(manifold, points[:-2], points[2:], 0.5, w_mid, tape)
-    grad[:-2] += w_start
-    grad[2:] += w_end
-    return value, grad
+def rule_panels(samples: int | None, panels: int | None) -> int | None:
+    """``panels`` checked against ``samples``: ``None`` for the paper's grid, else a count."""
+    if samples is not None:
+        if panels is not None:
+            raise ValueError(
+                "give either samples (the paper's uniform grid) or panels (per segment), not both"
+            )
+        return None
+    return DEFAULT_PANELS if panels is None else check_count("panels", panels, 1)
 
 
-def sample_times(knots: Array, samples: int) -> Array:
-    """The ``samples`` equispaced times of the discrete acceleration, endpoints included."""
-    return np.linspace(knots[0], knots[-1], int(samples))
+def acceleration_rule(
+    knots: Array, degree: int, samples: int | None = None, panels: int | None = None
+) -> AccelerationRule:
+    """The rule of the discrete acceleration: the paper's grid of ``samples`` equispaced
+    times, or (``samples=None``) Gauss stencils in ``panels`` panels of every segment
+    (:mod:`casteljau.discretisation`)."""
+    panels = rule_panels(samples, panels)
+    if samples is not None:
+        return AccelerationRule.uniform(knots, samples)
+    return AccelerationRule.per_segment(knots, degree, panels)
 
 
-def acceleration(curve: BezierCurve, samples: int = 1601) -> float:
-    r"""Discrete mean squared acceleration :math:`A` of a curve (paper, eq. (7)).
+def acceleration(
+    curve: BezierCurve, samples: int | None = None, panels: int | None = None
+) -> float:
+    r"""Discrete mean squared acceleration :math:`A \approx \tfrac14\int\|\ddot B\|^2` of a curve.
 
+    By default second differences at Gauss nodes inside every segment of the curve
+    (:meth:`~casteljau.discretisation.AccelerationRule.per_segment`, ``panels`` per segment);
+    with ``samples=N`` the paper's eq. (7),
     :math:`A = \sum_{j=1}^{N-2} d(\operatorname{mid}(B(s_{j-1}), B(s_{j+1})), B(s_j))^2/\Delta s^3`
-    at ``N = samples`` equispaced times over the curve's domain, without the
-    factor 2 of eq. (6) (see the module docstring).
+    at ``N`` equispaced times over the curve's domain, without the factor 2 of eq. (6)
+    (see :mod:`casteljau.discretisation`).
     """
-    samples = check_count("samples", samples, 3)
-    t = sample_times(curve.knots, samples)  # relative to the curve's origin
-    return second_differences(curve.manifold, curve._evaluate(t), float(t[1] - t[0]))[0]
+    if samples is not None:
+        samples = check_count("samples", samples, 3)
+    degree = getattr(curve, "degree", 3)
+    rule = acceleration_rule(curve.knots, degree, samples, panels)
+    return rule.value_and_gradient(curve.manifold, curve._evaluate(rule.times))[0]
 
 
 class FittingProblem:
@@ -130,22 +113,24 @@ class FittingProblem:
     degree : int
         Degree ``K ≥ 2`` of every Bézier segment.
     samples : int, optional
-        Number ``N`` of equispaced samples of the discrete acceleration; at least
-        ``degree · n_segments + 1`` so that every segment is seen.  Default
-        :func:`~casteljau.knots.default_samples`: 1601 up to 200 segments, growing
-        with the segments beyond.
+        The paper's discretisation: ``N`` equispaced samples over the whole domain
+        (eq. (7)), at least ``degree · n_segments + 1``; for reproducing the paper.
+        Default ``None``: Gauss stencils inside every segment
+        (:mod:`casteljau.discretisation`), exact on ℝⁿ at any spacing of the times.
     knots : array_like, optional
         Segment boundaries, strictly increasing, covering the data times.
+    weights : array_like, shape ``(m,)``, optional
+        Per-point weights :math:`w_i \ge 0` of the data term; default 1.
     segments : int, optional
         Number of segments at equally spaced knots over ``[t_0, t_{m-1}]``
         (instead of ``knots``).  Default rule (neither given): a knot at every
-        distinct data time (one segment between consecutive times, as in the paper
-        and as smoothing splines have), knots much closer than the median step
-        dropped and long gaps split, at most :data:`MAX_KNOTS_AT_DATA` segments
-        (:func:`~casteljau.knots.default_knots`); for interpolation exactly the
-        data times.
-    weights : array_like, shape ``(m,)``, optional
-        Per-point weights :math:`w_i \ge 0` of the data term; default 1.
+        distinct data time, as R's ``smooth.spline(all.knots=TRUE)`` and scipy's
+        smoothing spline have them (:func:`~casteljau.knots.default_knots`).
+    panels : int, optional
+        For the default discretisation: panels per segment, each with its own Gauss
+        stencils (default 1).  More panels make :math:`A` closer to
+        :math:`\tfrac14\int\|\nabla_t\dot B\|^2` on a curved manifold (second order);
+        on ℝⁿ cubics are exact with one.
 
     Repeated times: with the default knots, points that share a time are merged
     into their weighted Riemannian mean with the weights summed
@@ -181,6 +166,7 @@ class FittingProblem:
         knots: ArrayLike | None = None,
         weights: ArrayLike | None = None,
         segments: int | None = None,
+        panels: int | None = None,
     ):
         manifold = check_manifold(manifold)
         data = check_data(manifold, data)
@@ -221,10 +207,9 @@ class FittingProblem:
                 f"[{origin + shifted_knots[0]:g}, {origin + shifted_knots[-1]:g}]"
             )
         n_segments = len(shifted_knots) - 1
-        if samples is None:
-            samples = default_samples(shifted_knots, degree)
-        samples = check_samples(samples, degree, n_segments)
-        check_sample_step(shifted_knots[-1], samples, "t" if knots is None else "knots")
+        if samples is not None:
+            samples = check_samples(samples, degree, n_segments)
+            check_sample_step(shifted_knots[-1], samples, "t" if knots is None else "knots")
         interpolation = np.isinf(lam)
         if interpolation and (
             shifted_t.shape != shifted_knots.shape or np.any(shifted_t != shifted_knots)
@@ -240,6 +225,7 @@ class FittingProblem:
         self.lam = lam
         self.degree = degree
         self.samples = samples
+        self.panels = rule_panels(samples, panels)
         self.origin = origin
         self.knots = frozen(origin + shifted_knots)
         self.weights = frozen(weights)
@@ -247,19 +233,7 @@ class FittingProblem:
         self._t = frozen(shifted_t)
         knots = frozen(shifted_knots)
         self.layout = C1Layout(knots, degree, interpolation)
-        steps = np.diff(knots)
-        ratio = float(np.max(np.maximum(steps[1:] / steps[:-1], steps[:-1] / steps[1:]), initial=1))
-        if ratio > MAX_STEP_RATIO:
-            warnings.warn(
-                f"adjacent segments differ in length by a factor {ratio:.0f}: the C¹ condition "
-                f"extrapolates by that factor, which makes the problem ill-conditioned and "
-                f"slow to solve; for irregular times consider segments=k (equally spaced "
-                f"knots, data between them)",
-                RuntimeWarning,
-                stacklevel=2,
-            )
         self.manifold = Power(manifold, self.layout.n_free)
-        self.sample_step = float((knots[-1] - knots[0]) / (self.samples - 1))
         self._point_scale = max(1.0, float(np.max(np.abs(data))))
         self._last_parts: tuple[Array, float, float] | None = None
         self._sites  # noqa: B018 - located now, so that a bad problem fails here
@@ -267,11 +241,21 @@ class FittingProblem:
     # -- where the curve is evaluated ------------------------------------------------
 
     @cached_property
+    def rule(self) -> AccelerationRule:
+        """Where the discrete acceleration samples the curve (:mod:`casteljau.discretisation`)."""
+        return acceleration_rule(self.layout.knots, self.degree, self.samples, self.panels)
+
+    @property
+    def n_acceleration(self) -> int:
+        """Number of curve evaluations of the discrete acceleration (the first of the sites)."""
+        return len(self.rule.times)
+
+    @cached_property
     def _sites(self) -> tuple[Array, Array]:
-        """Segment and local time of every evaluation (the samples, then the data times):
-        fixed by the times alone, so located once (and again after unpickling, see
+        """Segment and local time of every evaluation (the acceleration's, then the data
+        times): fixed by the times alone, so located once (and again after unpickling, see
         ``__getstate__``)."""
-        times = sample_times(self.layout.knots, self.samples)
+        times = self.rule.times
         if not self.interpolation:
             times = np.concatenate([times, self._t])
         return locate(self.layout.knots, times)
@@ -295,7 +279,7 @@ class FittingProblem:
         # FitResult holds one, and fit_many sends results between processes) keeps only
         # its inputs, about a fifth of the bytes.
         state = self.__dict__.copy()
-        for derived in ("_sites", "_segment_sum", "_flat", "_last_parts"):
+        for derived in ("rule", "_sites", "_segment_sum", "flat_model", "_flat", "_last_parts"):
             state.pop(derived, None)
         return state
 
@@ -303,20 +287,32 @@ class FittingProblem:
         self.__dict__.update(state)
         self._last_parts = None
 
+    def with_lam(self, lam: float) -> FittingProblem:
+        """This problem with another finite λ > 0: the same data, times, knots, weights and
+        discretisation, and what they determine (the sites, the flat model) shared."""
+        lam = check_lam(lam)
+        if self.interpolation or not np.isfinite(lam):
+            raise ValueError(
+                "with_lam: both λ must be finite (interpolation has other free points)"
+            )
+        other = copy.copy(self)
+        other.lam = lam
+        for derived in ("_flat", "_last_parts"):
+            other.__dict__.pop(derived, None)
+        other._last_parts = None
+        return other
+
     # -- preconditioning -----------------------------------------------------------
+
+    @cached_property
+    def flat_model(self) -> FlatModel:
+        """The banded pieces of the flat Hessian (:class:`~casteljau.preconditioner.FlatModel`)."""
+        return FlatModel(self.layout, self._segment, self._u, self.rule, self.weights)
 
     @cached_property
     def _flat(self) -> FlatPreconditioner:
         """The flat Hessian, assembled and factored once (:mod:`casteljau.preconditioner`)."""
-        return FlatPreconditioner(
-            self.layout,
-            self._segment,
-            self._u,
-            self.samples,
-            self.sample_step,
-            self.lam,
-            self.weights,
-        )
+        return FlatPreconditioner(self.flat_model, self.lam)
 
     @property
     def flat_hessian(self):
@@ -422,12 +418,12 @@ class FittingProblem:
         points, backward = bezier_with_adjoint(
             self.base, control, self._segment, self._u, lambda: self._segment_sum
         )
-        samples = points[: self.samples]
-        acc, acc_gradient = second_differences(self.base, samples, self.sample_step, gradient)
+        n_acc = self.n_acceleration
+        acc, acc_gradient = self.rule.value_and_gradient(self.base, points[:n_acc], gradient)
         if self.interpolation:
             data_log, data_term = None, 0.0
         else:
-            at_data = points[self.samples :]
+            at_data = points[n_acc:]
             data_log = self.base.log(at_data, self.data)
             sq = self.base.inner(at_data, data_log, data_log)
             data_term = 0.5 * self.lam * float(np.sum(self.weights * sq))
@@ -477,11 +473,11 @@ class FittingProblem:
         Every squared distance :math:`d^2` in :math:`F` comes from points stored to an
         absolute precision :math:`\delta \approx 4\varepsilon\max|d_i|` (ambient
         coordinates), so it carries an error of about :math:`2d\delta` of random sign,
-        plus :math:`\delta^2`.  Summed over the :math:`N-2` acceleration terms (weight
-        :math:`1/\Delta s^3`) and the data terms (weight :math:`\lambda w_i/2`), errors of
+        plus :math:`\delta^2`.  Summed over the acceleration's stencils (weights
+        :math:`\omega_j`) and the data terms (weight :math:`\lambda w_i/2`), errors of
         random sign add in quadrature; with both parts bounded by ``cost``:
 
-        .. math:: 2\delta\sqrt{F/\Delta s^3} + N\delta^2/\Delta s^3
+        .. math:: 2\delta\sqrt{F\max_j\omega_j} + \delta^2\textstyle\sum_j\omega_j
                   + \delta\sqrt{2\lambda F\max_i w_i}
                   + \tfrac\lambda2\delta^2\textstyle\sum w_i .
 
@@ -491,12 +487,29 @@ class FittingProblem:
         """
         f = max(float(cost), 0.0)
         delta = 4.0 * np.finfo(float).eps * self._point_scale
-        step3 = self.sample_step**3
-        noise = 2.0 * delta * np.sqrt(f / step3) + self.samples * delta**2 / step3
+        omega = self.rule.weight
+        noise = 2.0 * delta * np.sqrt(f * float(np.max(omega))) + delta**2 * float(np.sum(omega))
         if not self.interpolation and self.lam > 0:
             noise += delta * np.sqrt(2.0 * self.lam * f * float(np.max(self.weights)))
             noise += 0.5 * self.lam * float(np.sum(self.weights)) * delta**2
         return float(noise)
+
+    def decrement_floor(self) -> float:
+        r"""Rounding floor of the Newton decrement :math:`\tfrac12\langle g, Pg\rangle`.
+
+        A rounding error :math:`\delta = \varepsilon\max|d_i|` (one unit of rounding of
+        the points' coordinates) in one second difference or one data residual moves the
+        gradient by :math:`2\omega_j\delta` times its row, and the decrement by at most
+        about :math:`\omega_j\delta^2` (the flat Hessian holds that row with weight
+        :math:`2\omega_j`): summed, :math:`\delta^2(\sum_j\omega_j +
+        \tfrac\lambda2\sum_i w_i)`.  Below it the gradient is rounding noise.  Short
+        segments have large weights, and so a higher floor.
+        """
+        delta = np.finfo(float).eps * self._point_scale
+        floor = float(np.sum(self.rule.weight))
+        if not self.interpolation:
+            floor += 0.5 * self.lam * float(np.sum(self.weights))
+        return delta**2 * floor
 
     def cost(self, x: ArrayLike) -> float:
         """The objective :math:`F = A + \\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2`."""
@@ -518,10 +531,11 @@ class FittingProblem:
         M = self.base
         with np.errstate(over="ignore", invalid="ignore"):  # checked below, as in _forward
             grad_points = np.zeros(points.shape)
-            grad_points[: self.samples] = acc_gradient
+            n_acc = self.n_acceleration
+            grad_points[:n_acc] = acc_gradient
             if data_log is not None:
                 # ∇ ½λw d(B, d)² = -λ w log_B d
-                grad_points[self.samples :] = -M.expand(self.lam * self.weights) * data_log
+                grad_points[n_acc:] = -M.expand(self.lam * self.weights) * data_log
             grad_control = backward(grad_points)  # (n_segments, K + 1, ...)
             grad = self.layout.adjoint(M, control, grad_control)
             # Sums of many large cotangents leave rounding normal to the manifold (in the
@@ -530,6 +544,41 @@ class FittingProblem:
         if not np.all(np.isfinite(grad)):
             raise ValueError("numerical breakdown evaluating the gradient (not finite)")
         return acc + data_term, grad
+
+    def gradient_parts(self, x: ArrayLike, weights: ArrayLike | None = None) -> tuple[Array, Array]:
+        r"""The Riemannian gradients of :math:`A` and of :math:`D = \tfrac12\sum_i w_i
+        d(B(t_i), d_i)^2` (the data term without λ) at ``x``, each shaped like ``x``.
+
+        ``weights`` replaces :attr:`weights` in :math:`D` (e.g. zero for held-out points);
+        the gradient of :math:`F` at any λ is ``grad_A + λ grad_D``.
+        """
+        if self.interpolation:
+            raise ValueError("gradient_parts needs a finite lam (no data term otherwise)")
+        x = self._check_x(x)
+        weights = self.weights if weights is None else np.asarray(weights, dtype=float)
+        control, backward, points, acc_gradient, data_log, _, _ = self._forward(x, gradient=True)
+        M = self.base
+        n_acc = self.n_acceleration
+        parts = []
+        for which in ("acceleration", "data"):
+            grad_points = np.zeros(points.shape)
+            if which == "acceleration":
+                grad_points[:n_acc] = acc_gradient
+            else:
+                grad_points[n_acc:] = -M.expand(weights) * data_log
+            grad = self.layout.adjoint(M, control, backward(grad_points))
+            parts.append(self.manifold.to_tangent(x, grad))
+        return parts[0], parts[1]
+
+    def residuals(self, x: ArrayLike) -> Array:
+        """Distances :math:`d(B(t_i), d_i)` of every input point (:attr:`input_data`) to the
+        curve of the free points ``x``: points merged at a repeated time each keep their own."""
+        if self.interpolation:
+            return np.zeros(len(self.input_data))
+        control = self.control_points(self._check_x(x))
+        n_acc = self.n_acceleration
+        at = bezier_with_adjoint(self.base, control, self._segment[n_acc:], self._u[n_acc:])[0]
+        return self.base.dist(at[self.input_index], self.input_data)
 
     def gradient(self, x: ArrayLike) -> Array:
         """Riemannian gradient of :meth:`cost`, shaped like ``x``."""
@@ -541,15 +590,13 @@ class FittingProblem:
     def __repr__(self) -> str:
         return (
             f"FittingProblem({self.base!r}, m={len(self.t)}, lam={self.lam}, degree={self.degree}, "
-            f"segments={self.layout.n_segments}, samples={self.samples})"
+            f"segments={self.layout.n_segments}, "
+            + (f"samples={self.samples})" if self.samples else f"panels={self.panels})")
         )
 
 
 #: Distance (radians) to the cut locus below which the objective is not evaluated.
 CUT_LOCUS_MARGIN = 1e-3
-
-#: Adjacent segments whose lengths differ by more than this factor trigger a warning.
-MAX_STEP_RATIO = 20.0
 
 
 def _knots(
@@ -575,13 +622,4 @@ def _knots(
     return origin, np.linspace(0.0, t[-1] - origin, segments + 1)
 
 
-__all__ = [
-    "CUT_LOCUS_MARGIN",
-    "MAX_KNOTS_AT_DATA",
-    "MAX_STEP_RATIO",
-    "FittingProblem",
-    "acceleration",
-    "default_segments",
-    "sample_times",
-    "second_differences",
-]
+__all__ = ["CUT_LOCUS_MARGIN", "FittingProblem", "acceleration", "acceleration_rule"]

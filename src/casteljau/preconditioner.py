@@ -151,18 +151,25 @@ def _gram_blocks(start: Array, rows: Array) -> tuple[Array, Array]:
     return start[first], np.add.reduceat(rows[:, :, None] * rows[:, None, :], first, axis=0)
 
 
-def _second_difference_rows(segment: Array, u: Array, degree: int) -> tuple[Array, Array]:
-    """The rows of :math:`D E_s` on ``v`` as dense windows ``(start, rows)``."""
+def _second_difference_rows(segment: Array, u: Array, rule, degree: int) -> tuple[Array, Array]:
+    r"""The rows of :math:`\sqrt{2\omega}\,D E_s` on ``v`` as dense windows ``(start, rows)``.
+
+    ``segment``, ``u`` are the sites of the rule's evaluations; a stencil's three points
+    usually lie in one segment (always, for the per-segment rule), on the paper's grid
+    they may reach into the next ones.
+    """
     K = degree
     basis = bernstein(K, u)
-    count = len(segment) - 2
-    start = segment[:count] * K
-    span = segment[2:] - segment[:count]  # segments crossed by a stencil
-    rows = np.zeros((count, int(np.max(span, initial=0)) * K + K + 1))
-    for offset, coefficient in ((0, 0.5), (1, -1.0), (2, 0.5)):
-        terms = coefficient * basis[offset : offset + count]
-        shift = segment[offset : offset + count] - segment[:count]
-        rows[:, : K + 1] += terms  # the stencil's sample in the first segment: most rows
+    ends = (rule.left, rule.centre, rule.right)
+    first = segment[rule.left]
+    start = first * K
+    span = segment[rule.right] - first  # segments crossed by a stencil
+    rows = np.zeros((rule.count, int(np.max(span, initial=0)) * K + K + 1))
+    scale = np.sqrt(2.0 * rule.weight)[:, None]
+    for where, coefficient in zip(ends, (0.5, -1.0, 0.5), strict=True):
+        terms = coefficient * scale * basis[where]
+        shift = segment[where] - first
+        rows[:, : K + 1] += terms  # the stencil's point in its first segment: most rows
         moved = np.flatnonzero(shift)  # the few in a later one
         if moved.size:
             rows[moved, : K + 1] -= terms[moved]
@@ -170,47 +177,91 @@ def _second_difference_rows(segment: Array, u: Array, degree: int) -> tuple[Arra
     return start, rows
 
 
-def flat_hessian_band(
-    layout: C1Layout,
-    n_y: int,
-    index: Array,
-    weight: Array,
-    segment: Array,
-    u: Array,
-    samples: int,
-    sample_step: float,
-    lam: float,
-    weights: Array,
-) -> Array:
-    r""":math:`H_y = L^\top A L` in upper band storage, ``A`` the Hessian on the values ``v``.
-
-    :math:`A = 2(DE_s)^\top DE_s/\Delta s^3 + \lambda E_d^\top W E_d` is a sum of outer
-    products of rows with ``K + 1`` (data) or about ``2K + 1`` (second differences)
-    consecutive entries: summed block by block, ``O(N + m)``, then carried to ``y``
-    through the at most two entries per row of ``L``.
-    """
-    K = layout.degree
-    start, rows = _second_difference_rows(segment[:samples], u[:samples], K)
-    starts, blocks = _gram_blocks(start, rows)
-    blocks *= 2.0 / sample_step**3
-    if np.isfinite(lam):  # the data blocks (K + 1 wide), padded to the same width
-        data_rows = np.sqrt(lam * weights)[:, None] * bernstein(K, u[samples:])
-        data_starts, data_blocks = _gram_blocks(segment[samples:] * K, data_rows)
-        width = max(blocks.shape[1], K + 1)
-        padded = np.zeros((len(starts) + len(data_starts), width, width))
-        padded[: len(starts), : blocks.shape[1], : blocks.shape[1]] = blocks
-        padded[len(starts) :, : K + 1, : K + 1] = data_blocks
-        starts, blocks = np.concatenate([starts, data_starts]), padded
+def _blocks_to_band(index: Array, weight: Array, starts: Array, blocks: Array, n_y: int) -> Array:
+    """Blocks on the control values ``v`` carried to ``y`` and summed, in upper band storage."""
     # windows may reach past the last value: pad with values of weight 0
-    pad = max(0, int(np.max(starts)) + blocks.shape[1] - len(index))
+    pad = max(0, int(np.max(starts, initial=0)) + blocks.shape[1] - len(index))
     index = np.concatenate([index, np.zeros((pad, 2), dtype=int)])
     weight = np.concatenate([weight, np.zeros((pad, 2))])
     offset, column, values, width_y = _to_coordinates(index, weight, starts, blocks, n_y)
     bandwidth = width_y - 1
     flat = ((bandwidth + offset) * n_y + column).ravel()
-    band = np.bincount(flat, values.ravel(), (bandwidth + 1) * n_y).reshape(bandwidth + 1, n_y)
-    used = np.flatnonzero(np.any(band != 0.0, axis=1))  # drop empty outer diagonals
+    return np.bincount(flat, values.ravel(), (bandwidth + 1) * n_y).reshape(bandwidth + 1, n_y)
+
+
+def add_bands(a: Array, b: Array, scale: float = 1.0) -> Array:
+    """``a + scale·b`` of two upper bands of one matrix size (padded to the wider one)."""
+    height = max(a.shape[0], b.shape[0])
+    out = np.zeros((height, a.shape[1]))
+    out[height - a.shape[0] :] += a
+    out[height - b.shape[0] :] += scale * b
+    return out
+
+
+def _trim(band: Array) -> Array:
+    """The band without its empty outer diagonals."""
+    used = np.flatnonzero(np.any(band != 0.0, axis=1))
     return band[used[0] :] if used.size else band[-1:]
+
+
+class FlatModel:
+    r"""The flat (ℝⁿ) model of a fitting problem: :math:`H(\lambda) = H_A + \lambda H_D` banded.
+
+    Everything here depends on the times, the knots, the degree, the discretisation and
+    the weights only, not on the data or on λ: the Hessian of the acceleration
+    :math:`H_A = 2(DE_s)^\top\Omega DE_s` and of the data term :math:`H_D = E^\top W E`
+    (``E = E_d L``, the curve at the data times), both in the preconditioner's coordinates
+    ``y`` (the free points for degree ≥ 3; module docstring), in upper band storage.  The
+    preconditioner factors :math:`H(\lambda)` for one λ; the choice of λ
+    (:mod:`casteljau.lam_search`) factors it for many.
+
+    Parameters
+    ----------
+    layout : C1Layout
+    segment, u : arrays, shape ``(S,)``
+        Where the acceleration's evaluations, then the data times, sit.
+    rule : AccelerationRule
+        The stencils of the discrete acceleration (:mod:`casteljau.discretisation`).
+    weights : array, shape ``(m,)``
+        The data weights :math:`w_i` (none for interpolation).
+    """
+
+    def __init__(self, layout: C1Layout, segment: Array, u: Array, rule, weights: Array):
+        K = layout.degree
+        self.layout = layout
+        self.n_free = layout.n_free
+        self.index, self.weight, self.coordinates = flat_layout(layout)
+        #: size of ``y``: ``n_free`` unless ``K = 2`` fitting
+        self.n_y = self.n_free if self.coordinates is None else layout.n_segments + 2
+        n_acc = len(rule.times)
+        start, rows = _second_difference_rows(segment[:n_acc], u[:n_acc], rule, K)
+        starts, blocks = _gram_blocks(start, rows)  # both rules' stencils come in time order
+        self.acceleration_band = _trim(
+            _blocks_to_band(self.index, self.weight, starts, blocks, self.n_y)
+        )
+        self.weights = np.asarray(weights, dtype=float)
+        self.data_segment, self.data_u = segment[n_acc:], u[n_acc:]
+        if len(self.data_u):
+            data_rows = np.sqrt(self.weights)[:, None] * bernstein(K, self.data_u)
+            data_starts, data_blocks = _gram_blocks(self.data_segment * K, data_rows)
+            self.data_band = _trim(
+                _blocks_to_band(self.index, self.weight, data_starts, data_blocks, self.n_y)
+            )
+        else:
+            self.data_band = np.zeros((1, self.n_y))
+        seen = self.weights > 0 if len(self.data_u) else np.zeros(0, dtype=bool)
+        # two distinct weighted data sites fix the straight lines the acceleration is blind to
+        self.data_sites = len(np.unique(self.data_segment[seen] + self.data_u[seen]))
+
+    def band(self, lam: float) -> Array:
+        r""":math:`H(\lambda)` in upper band storage (``lam = inf``: :math:`H_A` alone)."""
+        if not np.isfinite(lam):
+            return self.acceleration_band.copy()
+        return add_bands(self.acceleration_band, self.data_band, float(lam))
+
+    def definite(self, lam: float) -> bool:
+        r"""Whether :math:`H(\lambda)` is positive definite (no ridge needed)."""
+        return not np.isfinite(lam) or (lam > 0 and self.data_sites >= 2)
 
 
 def _to_coordinates(index: Array, weight: Array, starts: Array, blocks: Array, n_y: int):
@@ -272,41 +323,21 @@ class FlatPreconditioner:
 
     Parameters
     ----------
-    layout : C1Layout
-        The free points and the C¹ map.
-    segment, u : arrays, shape ``(S,)``
-        Where the ``samples`` acceleration samples, then the data times, sit.
-    samples : int
-        Number ``N`` of acceleration samples (the first ``N`` of ``segment, u``).
-    sample_step : float
-        :math:`\Delta s`.
+    model : FlatModel
+        The banded pieces of the problem's flat Hessian.
     lam : float
         λ (``inf``: interpolation, no data rows).
-    weights : array, shape ``(m,)``
-        The data weights :math:`w_i`.
 
-    Assembly, factorisation, memory and every application are :math:`O(n + N)`.
+    Assembly, factorisation, memory and every application are :math:`O(n + N)`.  Where
+    :math:`H(\lambda)` is positive definite it is factored as it is, else (λ = 0) with a
+    small ridge (module docstring).
     """
 
-    def __init__(
-        self,
-        layout: C1Layout,
-        segment: Array,
-        u: Array,
-        samples: int,
-        sample_step: float,
-        lam: float,
-        weights: Array,
-    ):
-        self.n_free = layout.n_free
-        index, weight, self.coordinates = flat_layout(layout)
+    def __init__(self, model: FlatModel, lam: float):
+        self.n_free = model.n_free
+        self.coordinates = M = model.coordinates
         #: :math:`H_y` in upper band storage: ``H`` itself unless ``K = 2`` fitting
-        n_y = self.n_free if self.coordinates is None else layout.n_segments + 2
-        self.band = flat_hessian_band(
-            layout, n_y, index, weight, segment, u, samples, sample_step, lam, weights
-        )
-        M = self.coordinates
-        band = self.band
+        self.band = band = model.band(lam)
         if M is None:
             ridge_band = np.ones((1, band.shape[1]))
         else:
@@ -314,9 +345,12 @@ class FlatPreconditioner:
             if ridge_band.shape[0] > band.shape[0]:
                 pad = np.zeros((ridge_band.shape[0] - band.shape[0], band.shape[1]))
                 band = np.vstack([pad, band])
-        # the mean diagonal of H_y (= H for K >= 3): the ridge's scale
+        # the mean diagonal of H_y (= H for K >= 3): the ridge's scale.  No ridge where H is
+        # positive definite: the factor is then that of H itself, which the influence
+        # trace needs exactly.
         scale = float(np.mean(band[-1]))
-        for boost in (1.0, 1e2, 1e4, 1e6):  # rounding can make a singular H indefinite
+        boosts = (0.0, 1.0, 1e2, 1e4, 1e6) if model.definite(lam) else (1.0, 1e2, 1e4, 1e6)
+        for boost in boosts:  # rounding can make a singular H indefinite
             self.ridge = RIDGE * boost * scale
             shifted = band.copy()
             shifted[band.shape[0] - ridge_band.shape[0] :] += self.ridge * ridge_band

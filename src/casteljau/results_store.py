@@ -21,7 +21,7 @@ Columns of a row:
                               null for numeric times)
 ``lam``, ``cost``, ``acceleration``, ``data_term``, ``gradient_norm``  of the optimum
 ``iterations``, ``converged``, ``reason``  the solver's record
-``samples``, ``data_points``  samples of the discrete acceleration, number of data
+``samples``, ``data_points``  the paper's grid N (null: per segment), number of data
 ``error``, ``error_type``     for an error record: why, and the exception's type name
 ============================  ===========================================================
 
@@ -156,7 +156,7 @@ def result_row(track_id: Any, position: int, outcome: Any, manifold: Manifold) -
         iterations=int(outcome.iterations),
         converged=bool(outcome.converged),
         reason=str(outcome.reason),
-        samples=None if problem is None else int(problem.samples),
+        samples=None if problem is None or problem.samples is None else int(problem.samples),
         data_points=None if problem is None else len(problem.data),
     )
     lam = (

@@ -26,7 +26,7 @@ from ._compiled import numba, rows, tree_levels
 AVAILABLE = numba is not None
 #: Batches (of rotations) smaller than this stay in NumPy (the call overhead would dominate).
 MIN_BATCH = 8
-#: Fewer evaluations (resp. curve points) than this leave the fused passes to the generic
+#: Fewer evaluations (resp. stencils) than this leave the fused passes to the generic
 #: composition of the maps.
 MIN_FUSED = 64
 
@@ -484,29 +484,35 @@ if AVAILABLE:
                 _hat_into(grad, s * count + i, total[s, i, 0], total[s, i, 1], total[s, i, 2])
 
     @numba.njit(cache=True)
-    def second_differences_kernel(points, scale, grad, parts):  # pragma: no cover - compiled
-        """The discrete acceleration's sum of squares and (if ``grad``) its gradient, fused.
+    def second_differences_kernel(
+        left, centre, right, weight, g_left, g_centre, g_right
+    ):  # pragma: no cover - compiled
+        """The weighted sum of squared second differences and (if wanted) its gradients, fused.
 
-        Row by row the objective's generic formulas, in quaternions: the midpoint
-        ``g(1/2; B_{j-1}, B_{j+1})`` is ``q_{j-1} ⊗ (|r| + r)/‖|r| + r‖`` (r the rotation
-        between them, r_w ≥ 0: the half-way quaternion, no transcendental call), the
-        residual ``e_j = log(B_jᵀ mid)`` one ``atan2``.  The midpoint's cotangent is
-        ``ω = scale·e_j`` (transport along the residual's own geodesic leaves its
-        left-trivialised axis vector unchanged), and ``adjoint_kernel`` at t = 1/2 is
-        ``ω/2 ± tan(θ/4)/2 · a × ω``, with ``tan(θ/4) a = r_vec/(|r| + r_w)``.  ``grad``
-        (``(N, 3, 3)``, or empty for the value alone) gets ``-ω`` at ``B_j`` plus the two
-        adjoints, summed in the generic path's order (``parts`` holds the three terms as
-        axis vectors).  Returns ``(sum of squared residuals, angles π)``.
+        Row by row the generic formulas, in quaternions, for the stencil ``j`` of
+        ``p = left[j]``, ``x = centre[j]``, ``q = right[j]``: the midpoint ``g(1/2; p, q)``
+        is ``p ⊗ (|r| + r)/‖|r| + r‖`` (r the rotation between them, r_w ≥ 0: the half-way
+        quaternion, no transcendental call), the residual ``e_j = log(xᵀ mid)`` one
+        ``atan2``.  The midpoint's cotangent is ``ω = 2 weight[j]·e_j`` (transport along the
+        residual's own geodesic leaves its left-trivialised axis vector unchanged), and
+        ``adjoint_kernel`` at t = 1/2 is ``ω/2 ± tan(θ/4)/2 · a × ω``, with
+        ``tan(θ/4) a = r_vec/(|r| + r_w)``.  ``g_centre`` gets ``-ω`` and ``g_left``,
+        ``g_right`` the two adjoints, as skew matrices (each ``(J, 3, 3)``, or all three
+        empty for the value alone).  Returns ``(Σ weight·|e|², angles π)``.
         """
-        rows = points.shape[0]
-        gradient = grad.shape[0] > 0
-        quat = np.empty((rows, 4))
-        _to_quaternions(points, quat)
+        rows = centre.shape[0]
+        gradient = g_centre.shape[0] > 0
+        ql = np.empty((rows, 4))
+        qc = np.empty((rows, 4))
+        qr = np.empty((rows, 4))
+        _to_quaternions(left, ql)
+        _to_quaternions(centre, qc)
+        _to_quaternions(right, qr)
         total = 0.0
         failed = 0
-        for j in range(1, rows - 1):
-            aw, ax, ay, az = quat[j - 1, 0], quat[j - 1, 1], quat[j - 1, 2], quat[j - 1, 3]
-            bw, bx, by, bz = quat[j + 1, 0], quat[j + 1, 1], quat[j + 1, 2], quat[j + 1, 3]
+        for j in range(rows):
+            aw, ax, ay, az = ql[j, 0], ql[j, 1], ql[j, 2], ql[j, 3]
+            bw, bx, by, bz = qr[j, 0], qr[j, 1], qr[j, 2], qr[j, 3]
             rw, rx, ry, rz = _relative_quaternion(aw, ax, ay, az, bw, bx, by, bz)
             n2 = rx * rx + ry * ry + rz * rz
             norm2 = rw * rw + n2
@@ -518,8 +524,8 @@ if AVAILABLE:
             h = 1.0 / np.sqrt(2.0 * norm * den)
             sw, sx, sy, sz = den * h, rx * h, ry * h, rz * h
             mw, mx, my, mz = _quaternion_product(aw, ax, ay, az, sw, sx, sy, sz)
-            # the residual: the axis vector of B_jᵀ mid
-            jw, jx, jy, jz = quat[j, 0], quat[j, 1], quat[j, 2], quat[j, 3]
+            # the residual: the axis vector of xᵀ mid
+            jw, jx, jy, jz = qc[j, 0], qc[j, 1], qc[j, 2], qc[j, 3]
             ew, ex, ey, ez = _relative_quaternion(jw, jx, jy, jz, mw, mx, my, mz)
             e_sq = ex * ex + ey * ey + ez * ez
             ev = np.sqrt(e_sq)
@@ -528,27 +534,18 @@ if AVAILABLE:
                 continue
             ratio = 2.0 * np.arctan2(ev, ew) / ev if ev > 0.0 else 0.0
             e0, e1, e2 = ratio * ex, ratio * ey, ratio * ez
-            total += e0 * e0 + e1 * e1 + e2 * e2
+            total += weight[j] * (e0 * e0 + e1 * e1 + e2 * e2)
             if not gradient:
                 continue
+            scale = 2.0 * weight[j]
             o0, o1, o2 = scale * e0, scale * e1, scale * e2
             f = 0.5 / den
             c0 = f * (ry * o2 - rz * o1)
             c1 = f * (rz * o0 - rx * o2)
             c2 = f * (rx * o1 - ry * o0)
-            parts[0, j, 0], parts[0, j, 1], parts[0, j, 2] = -o0, -o1, -o2
-            parts[1, j - 1, 0] = 0.5 * o0 + c0
-            parts[1, j - 1, 1] = 0.5 * o1 + c1
-            parts[1, j - 1, 2] = 0.5 * o2 + c2
-            parts[2, j + 1, 0] = 0.5 * o0 - c0
-            parts[2, j + 1, 1] = 0.5 * o1 - c1
-            parts[2, j + 1, 2] = 0.5 * o2 - c2
-        if gradient:
-            for j in range(rows):
-                a0 = (parts[0, j, 0] + parts[1, j, 0]) + parts[2, j, 0]
-                a1 = (parts[0, j, 1] + parts[1, j, 1]) + parts[2, j, 1]
-                a2 = (parts[0, j, 2] + parts[1, j, 2]) + parts[2, j, 2]
-                _hat_into(grad, j, a0, a1, a2)
+            _hat_into(g_centre, j, -o0, -o1, -o2)
+            _hat_into(g_left, j, 0.5 * o0 + c0, 0.5 * o1 + c1, 0.5 * o2 + c2)
+            _hat_into(g_right, j, 0.5 * o0 - c0, 0.5 * o1 - c1, 0.5 * o2 - c2)
         return total, failed
 
 
@@ -661,22 +658,27 @@ def bezier(control, segment, u):
     return points, backward
 
 
-def second_differences(points, step: float, gradient: bool):
-    """Compiled :func:`casteljau.objective.second_differences` on SO(3).
+def _rows(a) -> np.ndarray:
+    """``a`` as a C-contiguous, writable float array: one compiled specialisation for all."""
+    return np.require(a, dtype=float, requirements=("C", "W"))
 
-    ``(A, grad)`` for equispaced curve points ``(N, 3, 3)``: ``A`` the discrete
-    acceleration, ``grad`` its gradient with respect to the points (skew matrices,
-    ``None`` unless ``gradient``).
+
+def second_differences(left, centre, right, weight, gradient: bool):
+    """Compiled :func:`casteljau.discretisation.second_differences` on SO(3).
+
+    ``(A, grads)`` for stencils of rotations ``left``, ``centre``, ``right`` (each
+    ``(J, 3, 3)``) and weights ``weight`` ``(J,)``: ``A`` the weighted sum of squared
+    second differences, ``grads`` ``None`` unless ``gradient``, else the gradients
+    ``(g_left, g_centre, g_right)`` with respect to the three arrays (skew matrices).
     """
-    points = np.ascontiguousarray(points, dtype=float)
-    count = len(points)
-    scale = 2.0 / step**3
-    if gradient:
-        grad = np.empty((count, 3, 3))
-        parts = np.zeros((3, count, 3))
-    else:
-        grad, parts = np.empty((0, 3, 3)), np.empty((3, 0, 3))
-    total, failed = second_differences_kernel(points, scale, grad, parts)
+    left, centre, right = _rows(left), _rows(centre), _rows(right)
+    count = len(centre)
+    weight = _rows(np.broadcast_to(np.asarray(weight, dtype=float), (count,)))
+    shape = (count, 3, 3) if gradient else (0, 3, 3)
+    g_left, g_centre, g_right = np.empty(shape), np.empty(shape), np.empty(shape)
+    total, failed = second_differences_kernel(
+        left, centre, right, weight, g_left, g_centre, g_right
+    )
     if failed:
         raise ValueError(_PI_MESSAGE)
-    return total / step**3, (grad if gradient else None)
+    return total, ((g_left, g_centre, g_right) if gradient else None)

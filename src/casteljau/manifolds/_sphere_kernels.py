@@ -103,34 +103,34 @@ if AVAILABLE:
                 w_y[b, i] = r_y * w[b, i] + uy * unit[b, i] + xy * x[b, i]
 
     @numba.njit(cache=True)
-    def residual_frames_kernel(points, unit, direction, scalars):  # pragma: no cover
-        """The midpoints and residual frames of the discrete acceleration, row by row.
+    def residual_frames_kernel(left, centre, right, unit, direction, scalars):  # pragma: no cover
+        """The midpoints and residual frames of the second differences, row by row.
 
-        For the inner points ``x = B_j`` with neighbours ``p = B_{j-1}``, ``q = B_{j+1}``
-        (row ``j - 1``): the midpoint ``g(1/2; p, q) = (p + q)/|p + q|`` (no angle needed),
-        the unit ``û = log_p q / d`` of the neighbours' geodesic, the unit direction of the
+        For the stencil ``j`` of ``p = left[j]``, ``x = centre[j]``, ``q = right[j]``: the
+        midpoint ``g(1/2; p, q) = (p + q)/|p + q|`` (no angle needed), the unit
+        ``û = log_p q / d`` of the outer points' geodesic, the unit direction of the
         residual ``log_x mid`` in ``direction``, and ``scalars`` = (⟨x, mid⟩,
         |mid - ⟨x, mid⟩x|, cos d, sin d, |p + q| = 2 cos(d/2), |q - p| = 2 sin(d/2)).
         The residual's angle is left to NumPy's vectorised ``arctan2``.  Returns the
         number of antipodal pairs (the caller raises).
         """
-        rows, n = points.shape
+        rows, n = centre.shape
         antipodal = 0
-        for j in range(1, rows - 1):
+        for j in range(rows):
             c = 0.0
             for i in range(n):
-                c += points[j - 1, i] * points[j + 1, i]
+                c += left[j, i] * right[j, i]
             s2 = 0.0
             h2 = 0.0
             k2 = 0.0
             for i in range(n):
-                e = points[j + 1, i] - c * points[j - 1, i]
-                unit[j - 1, i] = e
+                e = right[j, i] - c * left[j, i]
+                unit[j, i] = e
                 s2 += e * e
-                m = points[j - 1, i] + points[j + 1, i]
-                direction[j - 1, i] = m  # the midpoint, for now
+                m = left[j, i] + right[j, i]
+                direction[j, i] = m  # the midpoint, for now
                 h2 += m * m
-                k = points[j + 1, i] - points[j - 1, i]
+                k = right[j, i] - left[j, i]
                 k2 += k * k
             s = np.sqrt(s2)
             h = np.sqrt(h2)
@@ -140,85 +140,79 @@ if AVAILABLE:
             inverse = 1.0 / s if s > 0.0 else 0.0
             c2 = 0.0
             for i in range(n):
-                unit[j - 1, i] *= inverse
-                direction[j - 1, i] /= h
-                c2 += points[j, i] * direction[j - 1, i]
+                unit[j, i] *= inverse
+                direction[j, i] /= h
+                c2 += centre[j, i] * direction[j, i]
             r2 = 0.0
             for i in range(n):
-                e = direction[j - 1, i] - c2 * points[j, i]
-                direction[j - 1, i] = e
+                e = direction[j, i] - c2 * centre[j, i]
+                direction[j, i] = e
                 r2 += e * e
             r = np.sqrt(r2)
             if r < 1e-12 and c2 < 0.0:
                 antipodal += 1
             inverse = 1.0 / (r if r > 0.0 else 1.0)
             for i in range(n):
-                direction[j - 1, i] *= inverse
-            scalars[0, j - 1] = c2
-            scalars[1, j - 1] = r
-            scalars[2, j - 1] = c
-            scalars[3, j - 1] = s
-            scalars[4, j - 1] = h
-            scalars[5, j - 1] = np.sqrt(k2)
+                direction[j, i] *= inverse
+            scalars[0, j] = c2
+            scalars[1, j] = r
+            scalars[2, j] = c
+            scalars[3, j] = s
+            scalars[4, j] = h
+            scalars[5, j] = np.sqrt(k2)
         return antipodal
 
     @numba.njit(cache=True)
     def residual_gradient_kernel(
-        points, unit, direction, scalars, angle, scale, grad, w_start, w_end
+        left, centre, unit, direction, scalars, angle, weight, g_left, g_centre, g_right
     ):  # pragma: no cover
-        """The gradient of the discrete acceleration from ``residual_frames_kernel``'s frames
+        """The gradients of the second differences from ``residual_frames_kernel``'s frames
         and the residuals' angles ``angle[0]`` with their cosines and sines ``angle[1:3]``.
 
-        Row by row the formulas of the objective's NumPy path on the sphere: the residual
-        ``log_{B_j} mid`` (angle times direction), the midpoint's cotangent as the residual
-        carried along its own geodesic (``Sphere.transport_direction``), and its adjoint as
-        ``adjoint_kernel`` at t = 1/2, where ``sin(d/2)/sin d = 1/|p + q|`` and the weights
-        need no angle.  ``grad`` gets ``-scale·residual`` at the inner points plus the two
-        adjoints, summed in the NumPy path's order.
+        Row by row the formulas of the NumPy path on the sphere, with ``scale = 2 weight[j]``:
+        the residual ``log_x mid`` (angle times direction), the midpoint's cotangent as the
+        residual carried along its own geodesic (``Sphere.transport_direction``), and its
+        adjoint as ``adjoint_kernel`` at t = 1/2, where ``sin(d/2)/sin d = 1/|p + q|`` and
+        the weights need no angle.  ``g_centre`` gets ``-scale·residual``, ``g_left`` and
+        ``g_right`` the two adjoints.
         """
-        rows, n = points.shape
+        rows, n = centre.shape
         res = np.empty(n)
-        for j in range(1, rows - 1):
-            r = j - 1
-            d2 = angle[0, r]
+        for j in range(rows):
+            scale = 2.0 * weight[j]
+            d2 = angle[0, j]
             square = 0.0
             for i in range(n):
-                res[i] = d2 * direction[r, i]
+                res[i] = d2 * direction[j, i]
                 square += res[i] * res[i]
             length = np.sqrt(square)
             inverse = 1.0 / (length if length > 0.0 else 1.0)
             along = 0.0
             for i in range(n):
                 along += res[i] * (res[i] * inverse)
-            cos_l = angle[1, r] - 1.0
-            sin_l = angle[2, r]
-            c = scalars[2, r]
-            s = scalars[3, r]
-            h = scalars[4, r]
-            k = scalars[5, r]
+            cos_l = angle[1, j] - 1.0
+            sin_l = angle[2, j]
+            c = scalars[2, j]
+            s = scalars[3, j]
+            h = scalars[4, j]
+            k = scalars[5, j]
             wu = 0.0
             wx = 0.0
             for i in range(n):
-                w = scale * (res[i] + along * (cos_l * (res[i] * inverse) - sin_l * points[j, i]))
-                w_end[r, i] = w  # the midpoint's cotangent, for now
-                wu += w * unit[r, i]
-                wx += w * points[j - 1, i]
+                w = scale * (res[i] + along * (cos_l * (res[i] * inverse) - sin_l * centre[j, i]))
+                g_right[j, i] = w  # the midpoint's cotangent, for now
+                wu += w * unit[j, i]
+                wx += w * left[j, i]
             a = 0.5 * h * wu - 0.5 * k * wx  # cos(d/2) ⟨w, û⟩ - sin(d/2) ⟨w, p⟩
             ratio = 1.0 / h  # sin(d/2)/sin d, both ends
             xx = a * 0.5 * k * ratio
             uy = a * 0.5 * (c - 1.0)
             xy = a * 0.5 * (k * ratio - s)
             for i in range(n):
-                w = w_end[r, i]
-                grad[j, i] = -scale * res[i]
-                w_start[r, i] = ratio * w + xx * points[j - 1, i]
-                w_end[r, i] = ratio * w + uy * unit[r, i] + xy * points[j - 1, i]
-        for r in range(rows - 2):
-            for i in range(n):
-                grad[r, i] += w_start[r, i]
-        for r in range(rows - 2):
-            for i in range(n):
-                grad[r + 2, i] += w_end[r, i]
+                w = g_right[j, i]
+                g_centre[j, i] = -scale * res[i]
+                g_left[j, i] = ratio * w + xx * left[j, i]
+                g_right[j, i] = ratio * w + uy * unit[j, i] + xy * left[j, i]
 
     @numba.njit(cache=True)
     def tree_gather_kernel(control, segment, nodes):  # pragma: no cover - compiled
@@ -365,35 +359,43 @@ def adjoint(tape: KernelTape, w):
     return w_x.reshape(tape.shape), w_y.reshape(tape.shape)
 
 
-def second_differences(points, step: float, gradient: bool):
-    """Compiled :func:`casteljau.objective.second_differences` on the sphere.
+def _rows(a) -> np.ndarray:
+    """``a`` as a C-contiguous, writable float array: one compiled specialisation for all."""
+    return np.require(a, dtype=float, requirements=("C", "W"))
 
-    ``(A, grad)`` for equispaced curve points ``(N, n + 1)``: ``A`` the discrete
-    acceleration, ``grad`` its gradient with respect to the points (``None`` unless
-    ``gradient``).  Two compiled passes around NumPy's vectorised angles: the midpoints
-    and residual frames, then (with ``gradient``) the gradient.
+
+def second_differences(left, centre, right, weight, gradient: bool):
+    """Compiled :func:`casteljau.discretisation.second_differences` on the sphere.
+
+    ``(A, grads)`` for stencils of points ``left``, ``centre``, ``right`` (each
+    ``(J, n + 1)``) and weights ``weight`` ``(J,)``: ``A`` the weighted sum of squared
+    second differences, ``grads`` ``None`` unless ``gradient``, else the gradients
+    ``(g_left, g_centre, g_right)`` with respect to the three arrays.  Two compiled
+    passes around NumPy's vectorised angles: the midpoints and residual frames, then
+    (with ``gradient``) the gradients.
     """
-    points = np.ascontiguousarray(points, dtype=float)
-    rows, n = points.shape
-    unit = np.empty((rows - 2, n))
-    direction = np.empty((rows - 2, n))
-    scalars = np.empty((6, rows - 2))
-    if residual_frames_kernel(points, unit, direction, scalars):
+    left, centre, right = _rows(left), _rows(centre), _rows(right)
+    count, n = centre.shape
+    weight = _rows(np.broadcast_to(np.asarray(weight, dtype=float), (count,)))
+    unit = np.empty((count, n))
+    direction = np.empty((count, n))
+    scalars = np.empty((6, count))
+    if residual_frames_kernel(left, centre, right, unit, direction, scalars):
         raise ValueError(ANTIPODAL_MESSAGE)
-    angle = np.empty((3, rows - 2))  # d(mid, B_j), its cosine and sine
+    angle = np.empty((3, count))  # d(mid, x), its cosine and sine
     np.arctan2(scalars[1], scalars[0], out=angle[0])
-    total = float(np.dot(angle[0], angle[0]))
+    total = float(np.dot(weight, angle[0] * angle[0]))
     if not gradient:
-        return total / step**3, None
+        return total, None
     np.cos(angle[0], out=angle[1])
     np.sin(angle[0], out=angle[2])
-    grad = np.zeros((rows, n))
-    w_start = np.empty((rows - 2, n))
-    w_end = np.empty((rows - 2, n))
+    g_left = np.empty((count, n))
+    g_centre = np.empty((count, n))
+    g_right = np.empty((count, n))
     residual_gradient_kernel(
-        points, unit, direction, scalars, angle, 2.0 / step**3, grad, w_start, w_end
+        left, centre, unit, direction, scalars, angle, weight, g_left, g_centre, g_right
     )
-    return total / step**3, grad
+    return total, (g_left, g_centre, g_right)
 
 
 def bezier(control, segment, u):

@@ -183,15 +183,19 @@ class Manifold(ABC):
         return np.asarray(v, dtype=float) if ambient else self.to_tangent(y, v)
 
     def fused_second_differences(
-        self, points: Array, step: float, gradient: bool
-    ) -> tuple[float, Array | None] | None:
-        r"""Optional fast path of the discrete acceleration of equispaced curve points.
+        self, left: Array, centre: Array, right: Array, weight: Array, gradient: bool
+    ) -> tuple[float, tuple[Array, Array, Array] | None] | None:
+        r"""Optional fast path of the discrete acceleration: weighted second differences.
 
-        :math:`A = \sum_j d(\operatorname{mid}(B_{j-1}, B_{j+1}), B_j)^2/\Delta s^3` of
-        ``points`` ``(N, *point_shape)`` and, with ``gradient``, its gradient with respect
-        to them, computed exactly as :func:`casteljau.objective.second_differences` does
-        from this manifold's maps, in one compiled pass.  ``None`` (the default): no fast
-        path here, the objective composes the maps itself.
+        :math:`A = \sum_j \omega_j\, d(\operatorname{mid}(l_j, r_j), c_j)^2` for the
+        stencils of points ``left``, ``centre`` and ``right`` (each ``(J, *point_shape)``,
+        possibly non-contiguous views) with weights ``weight`` ``(J,)``, ``mid`` the
+        geodesic midpoint.  Returns ``(A, None)``, or with ``gradient``
+        ``(A, (g_left, g_centre, g_right))``, the gradients with respect to the three
+        arrays (each ``(J, *point_shape)``), computed exactly as
+        :func:`casteljau.discretisation.second_differences` does from this manifold's
+        maps, in compiled passes.  ``None`` (the default): no fast path here (or not for
+        these arguments), the caller composes the maps itself.
         """
         return None
 

@@ -263,17 +263,21 @@ class Rotations(Manifold):
             return None
         return _kernels.bezier(control, segment, u)
 
-    def fused_second_differences(self, points, step, gradient):
-        """The discrete acceleration and its gradient in one compiled pass (n = 3).
+    def fused_second_differences(self, left, centre, right, weight, gradient):
+        """The weighted second differences and their gradients in one compiled pass (n = 3).
 
-        The formulas of :func:`casteljau.objective.second_differences` in quaternions:
+        The formulas of :func:`casteljau.discretisation.second_differences` in quaternions:
         the midpoints without a transcendental call, the residuals with one ``atan2``
         each, and the midpoint adjoint at t = 1/2 in closed form (tests compare the two).
         """
-        points = np.asarray(points, dtype=float)
-        if not self._fused(points, 3):
+        centre = np.asarray(centre, dtype=float)
+        if (
+            not self._fused(centre, 3)
+            or np.shape(left) != centre.shape
+            or np.shape(right) != centre.shape
+        ):
             return None
-        return _kernels.second_differences(points, step, gradient)
+        return _kernels.second_differences(left, centre, right, weight, gradient)
 
     # -- geodesics and their adjoints, reusing the forward pass ------------------
 

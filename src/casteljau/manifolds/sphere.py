@@ -93,13 +93,19 @@ class Sphere(Manifold):
         u = y - c[..., None] * x
         return np.arctan2(np.sqrt(_dot(u, u)), c)
 
-    def fused_second_differences(self, points, step, gradient):
-        # one compiled pass instead of a geodesic, two logarithms, a transport and an
-        # adjoint over all samples (the same formulas; tests compare the two)
-        points = np.asarray(points, dtype=float)
-        if not _kernels.AVAILABLE or points.ndim != 2 or len(points) < _kernels.MIN_BATCH:
+    def fused_second_differences(self, left, centre, right, weight, gradient):
+        # two compiled passes instead of a geodesic, a logarithm, a transport and an
+        # adjoint over all stencils (the same formulas; tests compare the two)
+        centre = np.asarray(centre, dtype=float)
+        if (
+            not _kernels.AVAILABLE
+            or centre.ndim != 2
+            or len(centre) < _kernels.MIN_BATCH
+            or np.shape(left) != centre.shape
+            or np.shape(right) != centre.shape
+        ):
             return None
-        return _kernels.second_differences(points, step, gradient)
+        return _kernels.second_differences(left, centre, right, weight, gradient)
 
     def fused_bezier(self, control, segment, u):
         # the whole tree of every evaluation, compiled passes level by level forward and

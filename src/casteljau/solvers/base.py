@@ -18,6 +18,10 @@ from .stopping import _TINY, FLOOR_TOLERANCE
 
 # cosine below which a direction counts as "not a descent direction"
 _DESCENT_COSINE = 1e-12
+# below the cost's rounding floor, a step is accepted where the slope has fallen to this
+# fraction of the start's, and found within this many evaluations
+FLOOR_SLOPE = 0.5
+FLOOR_EVALUATIONS = 10
 # line-search evaluations allowed when the predicted decrease is already at the
 # rounding floor of the cost (``FLOOR_TOLERANCE``)
 _FLOOR_EVALUATIONS = 4
@@ -70,6 +74,58 @@ class _Method:
         w = self.M.transport_direction(x, step.alpha * step.eta, v)
         return self.M.to_tangent(step.x, w)
 
+    def _floor_step(self, x, f, g, eta, alpha) -> _Step | None:
+        r"""A step along ``eta`` below the cost's rounding floor, found by the slope alone.
+
+        Where cost differences are rounding noise but the gradient is not (the usual case
+        near a minimum: the gradient is accurate far below the cost's resolution), the
+        line search drops the decrease test and looks for a zero of the slope
+        :math:`\varphi'(\alpha) = \langle\operatorname{grad}F(\exp_x(\alpha\eta)),
+        P_{0\to\alpha}\eta\rangle` (bracketing, then safeguarded secant steps): accepted
+        where :math:`|\varphi'(\alpha)| \le` :data:`FLOOR_SLOPE` :math:`|\varphi'(0)|` and the
+        cost has risen by no more than its rounding noise (Hager & Zhang's approximate
+        Wolfe conditions).  From ``alpha`` (1: the model's step).  Only for problems with a
+        Newton decrement, which then judges convergence; ``None`` otherwise, or when no
+        such step is found in :data:`FLOOR_EVALUATIONS` evaluations.
+        """
+        ev, M = self.ev, self.M
+        if g is None or not ev.has_decrement:
+            return None
+        slope0 = self._inner(x, g, eta)
+        if not slope0 < 0.0:
+            return None
+        limit = f + ev.rounding_floor(f)
+        lo, d_lo, hi, d_hi = 0.0, slope0, math.inf, math.nan
+        a = alpha
+        for _ in range(FLOOR_EVALUATIONS):
+            y = ev.trial_point(x, a * eta)
+            fy, gy = ev.trial_cost_and_gradient(y)
+            if gy is None or not fy <= limit:  # too far: the cost rose beyond its noise
+                hi, d_hi = a, math.nan
+            else:
+                d = float(M.inner(y, gy, M.transport_direction(x, a * eta, eta)))
+                if abs(d) <= -FLOOR_SLOPE * slope0:
+                    return _Step(a, eta, y, fy, gy, d, floor=True)
+                if d < 0.0:
+                    lo, d_lo = a, d
+                else:
+                    hi, d_hi = a, d
+            if not math.isfinite(hi):
+                a = 2.0 * a
+                continue
+            width = hi - lo
+            a = 0.5 * (lo + hi)
+            if math.isfinite(d_hi) and d_hi != d_lo:  # secant on the slope, kept inside
+                secant = lo - d_lo * width / (d_hi - d_lo)
+                a = min(max(secant, lo + 0.1 * width), hi - 0.1 * width)
+        return None
+
+    def _newton_floor_step(self, x, f, g) -> _Step | None:
+        """:meth:`_floor_step` along the problem's preconditioned direction :math:`-Pg`."""
+        if not self.ev.has_decrement:
+            return None
+        return self._floor_step(x, f, g, -self.ev.precondition(x, g), 1.0)
+
 
 class _WolfeMethod(_Method):
     """Shared pieces of the two methods with a Wolfe line search."""
@@ -99,7 +155,9 @@ class _WolfeMethod(_Method):
             return None
         return z
 
-    def _search(self, x, f, eta, slope, alpha0, model: bool = False) -> _Step | None:
+    def _search(
+        self, x, f, eta, slope, alpha0, model: bool = False, g: Array | None = None
+    ) -> _Step | None:
         self.predicted_decrease = max(self.predicted_decrease, -alpha0 * slope)
         evaluations = int(self.max_line_search_evaluations)
         at_floor = -alpha0 * slope <= FLOOR_TOLERANCE * max(abs(f), _TINY)
@@ -109,11 +167,13 @@ class _WolfeMethod(_Method):
             and -alpha0 * slope <= self.ev.rounding_floor(f)
         ):
             # A (quasi-)Newton model predicts a decrease at the rounding floor of a problem
-            # that knows its noise (a fitting problem): converged as far as the cost can
-            # resolve; trials would only measure noise.  (Without ``cost_noise`` the
-            # searches go on: the gradient may still resolve the point better.)
-            self.model_at_floor = True
-            return None
+            # that knows its noise (a fitting problem): the cost cannot tell a better point
+            # any more, trials would only measure noise.  The gradient still can: a problem
+            # with a Newton decrement takes the model's step if it shrinks the decrement.
+            step = self._floor_step(x, f, g, eta, alpha0)
+            if step is None:
+                self.model_at_floor = True
+            return step
         if at_floor:
             # the predicted decrease is at the cost's rounding floor: a few trials, not
             # max_line_search_evaluations of them, tell whether any decrease is left
@@ -148,7 +208,7 @@ class _WolfeMethod(_Method):
         :math:`\ell_0` = ``initial_step_length``.
         """
         if z is not None:
-            return self._search(x, f, -z, -self._inner(x, g, z), 1.0, model=True)
+            return self._search(x, f, -z, -self._inner(x, g, z), 1.0, model=True, g=g)
         if math.isfinite(scale) and scale > 0.0:
             alpha0 = scale
         else:

@@ -16,7 +16,15 @@ from numpy.typing import ArrayLike
 
 from .evaluation import Array, ProblemLike, _Evaluator
 from .methods import _METHOD_CLASSES, DEFAULT_MAX_ITERATIONS, METHODS
-from .stopping import FLOOR_TOLERANCE, Criteria, History, SolverResult, Stop, StoppingTest
+from .stopping import (
+    DECREMENT_TOLERANCE,
+    FLOOR_TOLERANCE,
+    Criteria,
+    History,
+    SolverResult,
+    Stop,
+    StoppingTest,
+)
 
 
 def minimize(
@@ -25,7 +33,8 @@ def minimize(
     method: str = "lbfgs",
     *,
     max_iterations: int | None = None,
-    gradient_tolerance: float = 1e-9,
+    gradient_tolerance: float | None = None,
+    decrement_tolerance: float = DECREMENT_TOLERANCE,
     cost_change_tolerance: float = 1e-15,
     step_tolerance: float = 1e-13,
     max_time: float | None = None,
@@ -107,10 +116,20 @@ def minimize(
         Default 5000 for ``"lbfgs"`` and ``"cg"``, 50000 for ``"gradient_descent"``
         (linear convergence: an ill-conditioned fit can need tens of thousands of
         Armijo steps to reach the default tolerances).
-    gradient_tolerance : float
+    gradient_tolerance : float, optional
         Stop when :math:`\|\operatorname{grad}F(x_k)\| \le` this times
         :math:`\|\operatorname{grad}F(x_0)\|` (relative to the start, so that the test
-        does not depend on the units of the cost).  Default 1e-9.
+        does not depend on the units of the cost).  Default 1e-9 for a problem without a
+        ``preconditioner``; unused for one with (see ``decrement_tolerance``) unless given.
+    decrement_tolerance : float
+        For a problem with a ``preconditioner(x, g)`` (an inverse Hessian ``P``, such as
+        :class:`~casteljau.objective.FittingProblem`'s flat Hessian): converged when the
+        Newton decrement :math:`\tfrac12\langle g, Pg\rangle` (on a quadratic with the
+        exact ``P``, :math:`F - F_*`) is at most this times :math:`|F|`, or at most the
+        problem's ``decrement_floor()`` (its rounding floor) if larger.  Scale-free: it
+        depends neither on the units of the cost nor on the start.  Default 1e-18.  Such a
+        problem is reported ``converged`` only when this test holds, whatever stopped
+        the solver.
     cost_change_tolerance : float
         Stop when :math:`|F(x_k) - F(x_{k+1})| \le` this :math:`\cdot\max(|F(x_k)|, \text{tiny})`.
         Default 1e-15 (a few units of rounding: the cost no longer changes).
@@ -204,6 +223,7 @@ def minimize(
         step_tolerance,
         max_time,
         callback,
+        decrement_tolerance,
     )
     if int(log_every) < 1:
         raise ValueError(f"minimize: log_every must be at least 1, got {log_every}")
@@ -222,8 +242,12 @@ def minimize(
         history.log(method)
 
     test = StoppingTest(criteria, ev, gnorm, start)
+
+    def decrement(x, g):
+        return ev.decrement(x, g) if test.by_decrement else None
+
     k = 0
-    stop: Stop | None = test.at_start(x, f, gnorm)
+    stop: Stop | None = test.at_start(x, f, gnorm, decrement(x, g))
     while stop is None:
         step = solver.step(x, f, g, gnorm)
         if step is None:
@@ -234,17 +258,22 @@ def minimize(
                 solver.predicted_decrease,
                 solver.model_at_floor,
                 ev.last_error,
+                decrement(x, g),
             )
             break
-        if not step.cost <= f:  # the line searches guarantee this; keep it unconditional
+        # the line searches guarantee this (floor steps: up to the cost's rounding noise)
+        allowed = f + ev.rounding_floor(f) if step.floor else f
+        if not step.cost <= allowed:
             raise RuntimeError("minimize: internal error, a step increased the cost")
         length = step.length(M, x)
         k += 1
         f_old = f
         x, f, g = step.x, step.cost, step.gradient
         gnorm = float(M.norm(x, g))
-        history.record(k, f, gnorm, step.alpha, length)
-        stop = test.after_step(k, x, f_old, f, gnorm, length, solver.predicted_decrease)
+        history.record(k, f, gnorm, step.alpha, length, step.floor)
+        stop = test.after_step(
+            k, x, f_old, f, gnorm, length, solver.predicted_decrease, decrement(x, g)
+        )
         if verbose and (k % log_every == 0 or stop is not None):
             history.log(method)
 

@@ -83,18 +83,38 @@ class _Evaluator:
             problem, "cost_and_gradient", None
         )
         self.cost_noise = getattr(problem, "cost_noise", None)
+        self._preconditioner = getattr(problem, "preconditioner", None)
+        self._decrement_floor = getattr(problem, "decrement_floor", None)
         self.floor_tolerance = floor_tolerance
         self.cost_evaluations = 0
         self.gradient_evaluations = 0
         self.last_error = ""
 
     def rounding_floor(self, f: float) -> float:
-        """Decrease below which a cost value ``f`` counts as converged: ``floor_tolerance``
-        relative to ``f``, or the problem's ``cost_noise(f)`` if larger."""
-        floor = self.floor_tolerance * abs(f)
+        """Decrease below which a cost value ``f`` cannot be resolved: the problem's own
+        ``cost_noise(f)`` where it has one, else ``floor_tolerance`` relative to ``f``."""
         if self.cost_noise is not None:
-            floor = max(floor, float(self.cost_noise(f)))
-        return max(floor, _TINY)
+            return max(float(self.cost_noise(f)), _TINY)
+        return max(self.floor_tolerance * abs(f), _TINY)
+
+    @property
+    def has_decrement(self) -> bool:
+        """Whether the problem has a preconditioner, and so a Newton decrement."""
+        return self._preconditioner is not None
+
+    def precondition(self, x: Array, g: Array) -> Array:
+        """:math:`Pg`, the problem's preconditioner applied to a gradient, as a tangent vector."""
+        return self.manifold.to_tangent(x, np.asarray(self._preconditioner(x, g), dtype=float))
+
+    def decrement(self, x: Array, g: Array) -> float:
+        r"""The Newton decrement :math:`\tfrac12\langle g, Pg\rangle` of the problem's
+        preconditioner ``P`` (an inverse Hessian): on a quadratic cost with the exact
+        inverse, :math:`F(x) - F_*`."""
+        return 0.5 * max(float(self.manifold.inner(x, g, self.precondition(x, g))), 0.0)
+
+    def decrement_floor(self) -> float:
+        """The decrement's own rounding floor (the problem's ``decrement_floor()``, else 0)."""
+        return 0.0 if self._decrement_floor is None else float(self._decrement_floor())
 
     def cost_and_gradient(self, x: Array) -> tuple[float, Array]:
         self.cost_evaluations += 1

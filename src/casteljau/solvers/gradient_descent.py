@@ -32,9 +32,10 @@ class _GradientDescent(_Method):
         if self.ev.cost_noise is not None and self.predicted_decrease <= self.ev.rounding_floor(f):
             # as for the Wolfe methods' models: a first trial step that can gain no more
             # than the rounding floor of a problem that knows its noise is not tried
-            self.model_at_floor = True
-            return None
-        return _armijo(
+            step = self._newton_floor_step(x, f, g)
+            self.model_at_floor = step is None
+            return step
+        step = _armijo(
             self.ev,
             x,
             f,
@@ -45,3 +46,7 @@ class _GradientDescent(_Method):
             self.armijo_sigma,
             int(self.max_backtracks),
         )
+        # Where Armijo finds no decrease the cost is at its rounding floor (or the gradient
+        # is wrong): a problem with a Newton decrement is polished by preconditioned steps
+        # that shrink it, since the paper's descent alone cannot resolve the point further.
+        return step if step is not None else self._newton_floor_step(x, f, g)

@@ -54,7 +54,7 @@ class _LBFGS(_WolfeMethod):
             eta = self._direction(x, g)
             slope = self._descent_slope(x, g, eta, gnorm)
             if slope is not None:
-                step = self._search(x, f, eta, slope, 1.0, model=True)
+                step = self._search(x, f, eta, slope, 1.0, model=True, g=g)
                 if self.model_at_floor:
                     return None
             if step is None:  # not a descent direction, or the search failed: restart

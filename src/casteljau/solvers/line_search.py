@@ -32,6 +32,9 @@ class _Step:
     cost: float
     gradient: Array
     slope: float = math.nan  # φ'(α), when known
+    #: taken below the cost's rounding floor, accepted by the Newton decrement (the cost
+    #: may then have risen by at most its rounding noise)
+    floor: bool = False
 
     def length(self, manifold: Manifold, x: Array) -> float:
         r""":math:`d(x, x_+)`, or :math:`\alpha\|\eta\|_x` where the distance is undefined

@@ -28,6 +28,14 @@ FLOOR_TOLERANCE = 1e-9
 # gradient, relative to the start's, below which a step that changes nothing is convergence
 # (above it, a kink of the cost or an inaccurate gradient: "stalled, not converged")
 STATIONARY_FRACTION = 1e-3
+#: Default Newton decrement, relative to the cost, at which a preconditioned problem has
+#: converged (F - F* ≈ ½⟨g, Pg⟩ ≤ 1e-18 |F|), unless the decrement's own rounding floor is
+#: higher: far below the cost's rounding, since the minimiser, not the cost, is the answer.
+DECREMENT_TOLERANCE = 1e-15
+#: Accepted steps without a new lowest Newton decrement after which a run has stalled.
+STALLED_ITERATIONS = 50
+#: Default gradient tolerance (relative to the start's) of problems without a preconditioner.
+GRADIENT_TOLERANCE = 1e-9
 
 Callback = Callable[[int, NDArray[np.float64], float, float], bool | None]
 
@@ -90,20 +98,24 @@ class SolverResult:
 class History:
     """Per iteration: cost, gradient norm, step size and length, seconds since ``start``."""
 
-    KEYS = ("iteration", "cost", "gradient_norm", "step_size", "step_length", "time")
+    KEYS = ("iteration", "cost", "gradient_norm", "step_size", "step_length", "floor", "time")
 
     def __init__(self, start: float):
         self.start = start
         self.data: dict[str, list[float]] = {key: [] for key in self.KEYS}
 
-    def record(self, k: int, f: float, gnorm: float, alpha: float, length: float) -> None:
+    def record(
+        self, k: int, f: float, gnorm: float, alpha: float, length: float, floor: bool = False
+    ) -> None:
         """Iteration ``k`` reached cost ``f``, gradient norm ``gnorm`` by the step ``alpha``
-        of length ``length`` (NaN for both at the start)."""
+        of length ``length`` (NaN for both at the start), a step below the cost's rounding
+        floor if ``floor`` (found by the slope alone; the cost may have risen by its noise)."""
         self.data["iteration"].append(k)
         self.data["cost"].append(f)
         self.data["gradient_norm"].append(gnorm)
         self.data["step_size"].append(alpha)
         self.data["step_length"].append(length)
+        self.data["floor"].append(bool(floor))
         self.data["time"].append(time.perf_counter() - self.start)
 
     @property
@@ -135,11 +147,12 @@ class Criteria:
     """The stopping options of :func:`~casteljau.solvers.minimize` (see there), checked."""
 
     max_iterations: int
-    gradient_tolerance: float = 1e-9
+    gradient_tolerance: float | None = None
     cost_change_tolerance: float = 1e-15
     step_tolerance: float = 1e-13
     max_time: float | None = None
     callback: Callback | None = None
+    decrement_tolerance: float = DECREMENT_TOLERANCE
 
     def __post_init__(self) -> None:
         if int(self.max_iterations) < 0:
@@ -148,7 +161,8 @@ class Criteria:
             )
         self.max_iterations = int(self.max_iterations)
         for name, value in (
-            ("gradient_tolerance", self.gradient_tolerance),
+            ("gradient_tolerance", self.gradient_tolerance or 0.0),
+            ("decrement_tolerance", self.decrement_tolerance),
             ("cost_change_tolerance", self.cost_change_tolerance),
             ("step_tolerance", self.step_tolerance),
         ):
@@ -174,13 +188,50 @@ class StoppingTest:
         self.cost_noise = ev.cost_noise
         self.gnorm0 = gnorm0
         self.start = start
-        self.gradient_threshold = criteria.gradient_tolerance * gnorm0
+        # A preconditioned problem is converged by its Newton decrement (scale-free), unless
+        # a gradient tolerance is asked for; others by the gradient relative to the start's.
+        self.by_decrement = ev.has_decrement and criteria.gradient_tolerance is None
+        self.decrement_floor = ev.decrement_floor() if self.by_decrement else 0.0
+        tolerance = criteria.gradient_tolerance
+        tolerance = GRADIENT_TOLERANCE if tolerance is None else tolerance
+        self.gradient_tolerance = 0.0 if self.by_decrement else tolerance
+        self.gradient_threshold = self.gradient_tolerance * gnorm0
         self.near_stationary = STATIONARY_FRACTION * gnorm0  # see minimize's Returns section
+        self.best_decrement, self.best_at = math.inf, 0
+
+    # -- the Newton decrement -----------------------------------------------------------
+
+    def decrement_threshold(self, f: float) -> float:
+        """The decrement below which the cost ``f`` is at its minimum: ``decrement_tolerance``
+        relative to ``f``, or the decrement's own rounding floor if larger."""
+        return max(self.criteria.decrement_tolerance * abs(f), self.decrement_floor, _TINY)
+
+    def stationary(self, f: float, decrement: float | None) -> bool:
+        """Whether the decrement (``None`` unless :attr:`by_decrement`) says converged: at
+        most its threshold, or at most the cost itself where that is rounding noise (a sum
+        of squares at zero: :math:`F - F_* \le F`)."""
+        if decrement is None:
+            return False
+        if decrement <= self.decrement_threshold(f):
+            return True
+        return self.cost_noise is not None and abs(f) <= float(self.cost_noise(f))
+
+    def decrement_reason(self, f: float, decrement: float) -> str:
+        return (
+            f"Newton decrement {decrement:.2g} ≤ {self.decrement_threshold(f):.2g} "
+            f"({self.criteria.decrement_tolerance:.2g} × the cost, or its rounding floor)"
+        )
+
+    def not_at_minimum(self, what: str, f: float, decrement: float) -> str:
+        return (
+            f"stopped, not converged: {what}, but the Newton decrement {decrement:.2g} is above "
+            f"{self.decrement_threshold(f):.2g}"
+        )
 
     # -- the reasons ------------------------------------------------------------------
 
     def gradient_reason(self, gnorm: float) -> str:
-        tolerance = self.criteria.gradient_tolerance
+        tolerance = self.gradient_tolerance
         return (
             f"gradient norm {gnorm:.2g} ≤ {tolerance:.2g} × the start's "
             f"({self.gradient_threshold / max(tolerance, _TINY):.2g})"
@@ -207,8 +258,12 @@ class StoppingTest:
 
     # -- the tests --------------------------------------------------------------------
 
-    def at_start(self, x: NDArray[np.float64], f: float, gnorm: float) -> Stop | None:
+    def at_start(
+        self, x: NDArray[np.float64], f: float, gnorm: float, decrement: float | None = None
+    ) -> Stop | None:
         """Before the first step (iteration 0)."""
+        if self.stationary(f, decrement):
+            return Stop(True, self.decrement_reason(f, decrement))
         if gnorm <= self.gradient_threshold:
             return Stop(True, self.gradient_reason(gnorm))
         if self.cost_noise is not None and abs(f) <= float(self.cost_noise(f)):
@@ -224,22 +279,42 @@ class StoppingTest:
         gnorm: float,
         length: float,
         predicted_decrease: float,
+        decrement: float | None = None,
     ) -> Stop | None:
         """After the accepted step ``k`` from cost ``f_old`` to ``(x, f)`` of length ``length``;
-        ``predicted_decrease`` is the method's for that step."""
+        ``predicted_decrease`` is the method's for that step, ``decrement`` the Newton
+        decrement at ``x`` (``None`` unless :attr:`by_decrement`)."""
         criteria = self.criteria
         change = abs(f_old - f)
+        if self.stationary(f, decrement):
+            return Stop(True, self.decrement_reason(f, decrement))
         # a step that changes nothing is convergence only where little was promised
         smooth = predicted_decrease <= self.rounding_floor(f_old) or gnorm <= self.near_stationary
         if gnorm <= self.gradient_threshold:
             return Stop(True, self.gradient_reason(gnorm))
-        if change <= criteria.cost_change_tolerance * max(abs(f_old), _TINY):
-            relative = change / max(abs(f_old), _TINY)
-            what = f"relative cost change {relative:.2g} ≤ {criteria.cost_change_tolerance:.2g}"
-            return Stop(smooth, what if smooth else self.not_stationary(what, gnorm))
-        if length <= criteria.step_tolerance:
-            what = f"step length {length:.2g} ≤ {criteria.step_tolerance:.2g}"
-            return Stop(smooth, what if smooth else self.not_stationary(what, gnorm))
+        if decrement is not None:
+            # Small cost changes and short steps are expected below the cost's rounding
+            # floor, where the decrement still falls: only a decrement that stops falling
+            # ends the run.
+            if decrement < self.best_decrement:
+                self.best_decrement, self.best_at = decrement, k
+            elif k - self.best_at >= STALLED_ITERATIONS:
+                what = f"the Newton decrement fell no further in {STALLED_ITERATIONS} steps"
+                return Stop(False, self.not_at_minimum(what, f, decrement))
+            return self._limits(k, x, f, gnorm)
+        for what, met in (
+            (
+                f"relative cost change {change / max(abs(f_old), _TINY):.2g} ≤ "
+                f"{criteria.cost_change_tolerance:.2g}",
+                change <= criteria.cost_change_tolerance * max(abs(f_old), _TINY),
+            ),
+            (
+                f"step length {length:.2g} ≤ {criteria.step_tolerance:.2g}",
+                length <= criteria.step_tolerance,
+            ),
+        ):
+            if met:
+                return Stop(smooth, what if smooth else self.not_stationary(what, gnorm))
         return self._limits(k, x, f, gnorm)
 
     def after_failure(
@@ -250,13 +325,26 @@ class StoppingTest:
         predicted_decrease: float,
         model_at_floor: bool,
         last_error: str = "",
+        decrement: float | None = None,
     ) -> Stop:
         """When the method found no step from cost ``f`` (see ``minimize``'s Returns).
 
         ``previous_cost`` is the cost before the last accepted step (``None`` at the
-        start), ``predicted_decrease`` and ``model_at_floor`` the method's, and
-        ``last_error`` the last error at a trial point.
+        start), ``predicted_decrease`` and ``model_at_floor`` the method's,
+        ``last_error`` the last error at a trial point, and ``decrement`` the Newton
+        decrement (``None`` unless :attr:`by_decrement`: then it alone decides).
         """
+        if decrement is not None:
+            what = (
+                "the model's predicted decrease is at the rounding floor of the cost"
+                if model_at_floor
+                else "no step decreases the cost further"
+            )
+            if last_error and not model_at_floor:
+                what += f" (last error at a trial point: {last_error})"
+            if self.stationary(f, decrement):
+                return Stop(True, self.decrement_reason(f, decrement) + f"; {what}")
+            return Stop(False, self.not_at_minimum(what, f, decrement))
         scale = max(abs(f), _TINY)
         floor = self.rounding_floor(f) / scale
         predicted = predicted_decrease / scale

@@ -1,0 +1,151 @@
+r"""The influence (hat) matrix of the flat model: leverages and trace, exactly, in linear time.
+
+On ℝⁿ the model is linear.  With the preconditioner's coordinates ``y`` (the free points
+for degree ≥ 3), :math:`F = y^\top H_A y/2 + \frac\lambda2\|W^{1/2}(E y - d)\|^2`, ``E`` the
+curve at the data times, and the fitted values are :math:`\hat d = S(\lambda)d` with
+
+.. math:: S(\lambda) = \lambda\,E\,H(\lambda)^{-1}E^\top W, \qquad
+          H(\lambda) = H_A + \lambda E^\top W E .
+
+Its diagonal, the *leverages* :math:`S_{ii} = \lambda w_i\,e_i^\top H^{-1} e_i`, needs only
+the entries of :math:`H^{-1}` inside the band of ``H``, since every row :math:`e_i` touches
+the ``K + 1`` control points of one segment.  Those entries come from the banded Cholesky
+factor :math:`H = U^\top U` by the recurrence of Hutchinson & de Hoog (1985), the
+*selected inversion* (:func:`banded_inverse`): with :math:`Z = H^{-1}`, from the last row up,
+
+.. math:: Z_{jk} = -\frac1{U_{jj}}\sum_{l=j+1}^{j+b} U_{jl} Z_{lk}\ (k > j), \qquad
+          Z_{jj} = \frac1{U_{jj}^2} - \frac1{U_{jj}}\sum_{l=j+1}^{j+b} U_{jl} Z_{lj},
+
+``b`` the bandwidth: :math:`O(n b^2)` for ``n`` coordinates, no ridge, no dense solve.  The
+trace :math:`\operatorname{tr}S` is the effective number of parameters of GCV.  On a manifold
+these are the leverages of the flat model: the problem linearised, with the curvature terms
+of the Hessian dropped; they depend on the times, knots, degree, discretisation, weights
+and λ only, not on the data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import sparse
+from scipy.linalg import cholesky_banded
+
+from .curve import bernstein
+from .manifolds._compiled import numba
+from .manifolds.base import Array
+from .preconditioner import FlatModel
+
+
+def _selected_inverse(factor: Array, out: Array) -> None:  # pragma: no cover - compiled
+    """The recurrence of :func:`banded_inverse`, scalar by scalar (compiled when numba is)."""
+    b, n = factor.shape[0] - 1, factor.shape[1]
+    for j in range(n - 1, -1, -1):
+        d = factor[b, j]
+        last = min(j + b, n - 1)
+        for k in range(last, j, -1):
+            total = 0.0
+            for m in range(j + 1, last + 1):  # Z[m, k], stored by its upper triangle
+                z = out[b + m - k, k] if m <= k else out[b + k - m, m]
+                total += factor[b + j - m, m] * z
+            out[b + j - k, k] = -total / d
+        total = 0.0
+        for m in range(j + 1, last + 1):
+            total += factor[b + j - m, m] * out[b + j - m, m]
+        out[b, j] = (1.0 / d - total) / d
+
+
+if numba is not None:
+    _selected_inverse = numba.njit(cache=True)(_selected_inverse)
+
+
+def banded_inverse(factor: Array) -> Array:
+    r"""The entries of :math:`H^{-1}` inside the band of :math:`H = U^\top U`.
+
+    ``factor`` is the upper Cholesky factor in band storage, ``factor[b + i - j, j] = U[i, j]``
+    (``scipy.linalg.cholesky_banded``); returns ``Z`` in the same storage,
+    ``Z[b + i - j, j] = (H^{-1})[i, j]`` for ``0 ≤ j - i ≤ b`` (module docstring), in
+    :math:`O(n b^2)`.
+    """
+    factor = np.ascontiguousarray(factor, dtype=float)
+    out = np.zeros(factor.shape)
+    _selected_inverse(factor, out)
+    return out
+
+
+def _data_windows(model: FlatModel) -> tuple[Array, Array]:
+    """Rows of ``E`` (the flat curve at the data times) as dense windows ``(start, rows)``."""
+    K = model.layout.degree
+    values = model.data_segment[:, None] * K + np.arange(K + 1)  # (m, K + 1) control values
+    entries = bernstein(K, model.data_u)[:, :, None] * model.weight[values]  # (m, K + 1, 2)
+    m = len(values)
+    rows = np.broadcast_to(np.arange(m)[:, None, None], entries.shape)
+    E = sparse.csr_matrix(
+        (entries.ravel(), (rows.ravel(), model.index[values].ravel())), shape=(m, model.n_y)
+    )
+    E.sum_duplicates()
+    E.eliminate_zeros()
+    counts = np.diff(E.indptr)
+    start = np.zeros(m, dtype=int)
+    has = counts > 0
+    start[has] = E.indices[E.indptr[:-1][has]]
+    width = int(np.max(E.indices - np.repeat(start, counts), initial=0)) + 1
+    dense = np.zeros((m, width))
+    dense[np.repeat(np.arange(m), counts), E.indices - np.repeat(start, counts)] = E.data
+    return start, dense
+
+
+class Influence:
+    """Leverages and trace of the influence matrix of a problem's flat model, for any λ.
+
+    Parameters
+    ----------
+    model : FlatModel
+        ``problem.flat_model`` of a fitting problem with a finite λ (data term).
+    """
+
+    def __init__(self, model: FlatModel):
+        if not len(model.data_u):
+            raise ValueError("the influence matrix needs a finite lam (no data term otherwise)")
+        self.model = model
+        self.start, self.rows = _data_windows(model)
+        self.weights = model.weights
+
+    def factor(self, lam: float) -> Array:
+        """The upper banded Cholesky factor of :math:`H(\\lambda)`, λ > 0 (no ridge)."""
+        return cholesky_banded(self.model.band(lam), lower=False, check_finite=False)
+
+    def quadratic_forms(self, factor: Array) -> Array:
+        r""":math:`e_i^\top H^{-1} e_i` for every datum, from the factor of ``H``."""
+        Z = banded_inverse(factor)
+        b, n = Z.shape[0] - 1, Z.shape[1]
+        start, rows = self.start, self.rows
+        width = rows.shape[1]
+        if width - 1 > b:
+            raise ValueError("internal error: a data row is wider than the Hessian's band")
+        total = np.zeros(len(start))
+        for a in range(width):
+            for c in range(a, width):
+                i, j = start + a, start + c  # i ≤ j
+                inside = j < n
+                value = np.zeros(len(start))
+                value[inside] = Z[b + i[inside] - j[inside], j[inside]]
+                total += (1.0 if a == c else 2.0) * rows[:, a] * rows[:, c] * value
+        return total
+
+    def leverages(self, lam: float, factor: Array | None = None) -> Array:
+        r"""The diagonal of :math:`S(\lambda)`: :math:`\lambda w_i e_i^\top H(\lambda)^{-1} e_i`."""
+        factor = self.factor(lam) if factor is None else factor
+        return float(lam) * self.weights * self.quadratic_forms(factor)
+
+    def trace(self, lam: float, factor: Array | None = None) -> float:
+        r""":math:`\operatorname{tr}S(\lambda)`, the effective number of parameters."""
+        return float(np.sum(self.leverages(lam, factor)))
+
+
+def influence_trace(problem, lam: float | None = None) -> float:
+    r"""``tr S(λ)`` of the flat (linearised) model of ``problem`` (module docstring).
+
+    ``lam`` defaults to ``problem.lam``.  On ℝⁿ with knots at the data it is the trace of
+    the influence matrix of the natural cubic smoothing spline (the effective degrees of
+    freedom, per coordinate), exactly.
+    """
+    return Influence(problem.flat_model).trace(problem.lam if lam is None else float(lam))
