@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import casteljau
-from casteljau import FittingProblem, Sphere
+from casteljau import Sphere
 
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo_1980.csv"
 EARTH_KM = 6371.0
@@ -57,11 +57,9 @@ def main(verbose: bool = True, out: str | None = None, path=None, season: int = 
     for key in longest:
         times, lon, lat = tracks[key]
         data = casteljau.lonlat_to_sphere(lon, lat)
-        t_hours, _ = casteljau.to_float_times(times)
-        options = dict(lam=10.0, samples=1601)
-        problem = FittingProblem(S2, data, t_hours, **options)
+        result = casteljau.fit(S2, data, times)  # ISO strings as they are; λ by GCV
+        problem = result.problem  # at the chosen λ
         initial += problem.cost(problem.initial_point())
-        result = casteljau.fit(S2, data, times, **options)  # ISO strings as they are
         final += result.cost
         iterations += result.iterations
         results[key] = result

@@ -18,24 +18,24 @@ import argparse
 import numpy as np
 
 import casteljau
-from casteljau import FittingProblem, Sphere
+from casteljau import Sphere
 
 S2 = Sphere(2)
-OPTIONS = dict(lam=100.0)
+OPTIONS: dict = {}  # the defaults: a knot at every distinct age, λ by GCV
 
 
 def main(verbose: bool = True, out: str | None = None) -> dict:
     t_all, poles = casteljau.datasets.polar_wander()
-    problem = FittingProblem(S2, poles, t_all, **OPTIONS)
+    result = casteljau.fit(S2, poles, t_all, **OPTIONS)
+    problem = result.problem  # at the chosen λ
     t = problem.t  # the distinct ages (the problem merged the repeated ones)
     initial = problem.cost(problem.initial_point())
-    result = casteljau.fit(S2, poles, t_all, **OPTIONS)
 
     residual = np.degrees(S2.dist(result.curve(t_all), poles))
     if verbose:
         print(
             f"polar wander: {len(t_all)} poles at {len(t)} distinct ages, "
-            f"{OPTIONS}, {result.curve.n_segments} segments"
+            f"λ = {result.lam:.4g} by GCV, {result.curve.n_segments} segments"
         )
         print(f"  initial cost {initial:.6g}  ->  final cost {result.cost:.6g}")
         print(f"  iterations {result.iterations}, stopped: {result.reason}")

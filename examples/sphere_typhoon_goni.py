@@ -7,9 +7,10 @@ the colatitude (the angle from the north pole).  Read that way the storm starts 
 12°N 151°E, runs west to about 19°N 122°E and recurves north to 44°N 132°E.
 
 The positions become unit vectors with ``lonlat_to_sphere(..., colatitude=True)``,
-a C¹ cubic Bézier curve is fitted on S², and the fit is given back as longitudes
-and latitudes in degrees, with its speed (km per unit of the rescaled time, on an
-Earth of radius 6371 km).
+a C¹ cubic Bézier curve is fitted on S² with λ chosen by GCV (the default: a fixed
+λ = 10 on these rescaled times would miss the track by up to 518 km), and the fit is
+given back as longitudes and latitudes in degrees, with its speed (km per unit of the
+rescaled time, on an Earth of radius 6371 km).
 
 Run: ``python examples/sphere_typhoon_goni.py [--out out/sphere_typhoon_goni.png]``.
 """
@@ -21,18 +22,18 @@ import argparse
 import numpy as np
 
 import casteljau
-from casteljau import FittingProblem, Sphere
+from casteljau import Sphere
 
 EARTH_KM = 6371.0
-OPTIONS = dict(lam=1e5, segments=20, samples=801)
+OPTIONS: dict = {}  # the defaults: a knot at every time, λ by GCV
 
 
 def main(verbose: bool = True, out: str | None = None) -> dict:
     t, data = casteljau.datasets.typhoon_goni()
     S2 = Sphere(2)
-    problem = FittingProblem(S2, data, t, **OPTIONS)
-    initial = problem.cost(problem.initial_point())
     result = casteljau.fit(S2, data, t, **OPTIONS)
+    problem = result.problem  # at the chosen λ
+    initial = problem.cost(problem.initial_point())
 
     residual_km = S2.dist(result.curve(t), data) * EARTH_KM
     s = np.linspace(t[0], t[-1], 400)
@@ -41,7 +42,7 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
     length_km = result.curve.arc_length() * EARTH_KM
     if verbose:
         dlon, dlat = casteljau.sphere_to_lonlat(data)
-        print(f"typhoon Goni: {len(t)} positions, {OPTIONS}")
+        print(f"typhoon Goni: {len(t)} positions, λ = {result.lam:.4g} by GCV")
         print(f"  start {dlat[0]:.1f}°N {dlon[0]:.1f}°E, end {dlat[-1]:.1f}°N {dlon[-1]:.1f}°E")
         print(f"  westernmost point of the fit {lon.min():.1f}°E at {lat[np.argmin(lon)]:.1f}°N")
         print(f"  initial cost {initial:.6g}  ->  final cost {result.cost:.6g}")

@@ -43,6 +43,8 @@ def test_fit_lonlat_tracks_every_hour(tmp_path, capsys):
         "storm",
         "--every",
         "1h",
+        "--lam",
+        "10",
         "--out",
         out,
         "--curves",

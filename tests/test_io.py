@@ -157,7 +157,8 @@ def test_saved_files_get_the_usual_permissions(tmp_path):
     """The atomic writer's temporary file is private; the saved file must not stay so."""
     import os
 
-    curve = casteljau.fit(casteljau.Sphere(2), [[0, 0, 1.0], [0, 1.0, 0], [1.0, 0, 0]]).curve
+    points = [[0, 0, 1.0], [0, 1.0, 0], [1.0, 0, 0]]
+    curve = casteljau.fit(casteljau.Sphere(2), points, lam=10.0).curve
     path = tmp_path / "curve.json"
     casteljau.save(curve, path)
     umask = os.umask(0)

@@ -41,7 +41,7 @@ def test_mappings_with_ids_weights_and_their_own_lam():
     tracks[1]["lam"] = 100.0
     results = fit_many(S2, tracks, batch_size=2, workers=1, progress=False)
     for item, result in zip(tracks, results, strict=True):
-        want = fit(S2, item["data"], item["t"], weights=item["weights"], lam=item.get("lam", 10.0))
+        want = fit(S2, item["data"], item["t"], weights=item["weights"], lam=item.get("lam", "gcv"))
         assert result.lam == want.lam
         np.testing.assert_allclose(result.cost, want.cost, rtol=1e-12)
     pairs = dict(fit_many(S2, tracks, batch_size=2, workers=1, progress=False, as_completed=True))
@@ -206,7 +206,7 @@ def test_parquet_results_rebuild_the_curves(tmp_path, expected):
     assert frame.error_type.iloc[5] == "ValueError"
     for k in range(5):
         row = frame.iloc[k]
-        assert row.manifold == "Sphere(2)" and row.lam == 10.0
+        assert row.manifold == "Sphere(2)" and row.lam == results[k].lam  # by GCV
         assert row.cost == results[k].cost and row.iterations == results[k].iterations
         curve = casteljau.curve_from_row(row)
         s = np.linspace(*results[k].curve.domain, 13)

@@ -156,7 +156,7 @@ def test_without_matplotlib(monkeypatch, sphere_fit):
         plot.plot_sphere(sphere_fit)
     code = (
         "import sys; sys.modules['matplotlib'] = None; import casteljau, casteljau.plot; "
-        "print(casteljau.fit(casteljau.Sphere(2), [[0, 0, 1.0], [0, 1.0, 0]], samples=11).cost)"
+        "print(casteljau.fit(casteljau.Sphere(2), [[0, 0, 1.0], [0, 1.0, 0]], lam=10.0).cost)"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr

@@ -9,7 +9,8 @@ Every rule here is a sum of weighted *second differences*, stencils of three cur
         d\big(\operatorname{mid}(B(s_j - \delta_j), B(s_j + \delta_j)),\, B(s_j)\big)^2,
 
 with :math:`\operatorname{mid}` the geodesic midpoint.  On ℝⁿ,
-:math:`\operatorname{mid} - B(s) = \tfrac{\delta^2}{2} B''(s) + \tfrac{\delta^4}{24}B''''(s) + \dots`,
+:math:`\operatorname{mid} - B(s) = \tfrac{\delta^2}{2} B''(s)
++ \tfrac{\delta^4}{24}B''''(s) + \dots`,
 so with :math:`\omega_j = c_j/\delta_j^4` the sum is
 :math:`\tfrac14\sum_j c_j\|B''(s_j)\|^2`: a quadrature of :math:`\tfrac14\int\|B''\|^2`.  As in
 the paper's printed numbers (and the public Julia port) there is **no factor 2** inside

@@ -32,7 +32,7 @@ from scipy.linalg import cholesky_banded
 from .curve import bernstein
 from .manifolds._compiled import numba
 from .manifolds.base import Array
-from .preconditioner import FlatModel
+from .preconditioner import FlatModel, FlatPreconditioner
 
 
 def _selected_inverse(factor: Array, out: Array) -> None:  # pragma: no cover - compiled
@@ -100,6 +100,15 @@ class Influence:
     ----------
     model : FlatModel
         ``problem.flat_model`` of a fitting problem with a finite λ (data term).
+
+    Where the flat model is the natural cubic smoothing spline itself -- degree 3, the
+    exact per-segment discretisation, one knot at every (positively weighted) data time,
+    the default -- the leverages come from its value/second-derivative form
+    (:func:`natural_spline_leverages`), whose matrices scale like the segment lengths
+    instead of their inverse cubes, so that they keep their digits at any spacing of the
+    times.  Otherwise from the control points' banded Hessian
+    (:meth:`quadratic_forms`), which loses digits where segments differ in length by
+    10⁴ and more.
     """
 
     def __init__(self, model: FlatModel):
@@ -108,10 +117,13 @@ class Influence:
         self.model = model
         self.start, self.rows = _data_windows(model)
         self.weights = model.weights
+        self.natural = _is_natural_spline(model)
 
     def factor(self, lam: float) -> Array:
-        """The upper banded Cholesky factor of :math:`H(\\lambda)`, λ > 0 (no ridge)."""
-        return cholesky_banded(self.model.band(lam), lower=False, check_finite=False)
+        r"""The upper banded Cholesky factor of :math:`H(\lambda)`, λ > 0: the
+        preconditioner's (:class:`~casteljau.preconditioner.FlatPreconditioner`), without a
+        ridge unless rounding fails the factorisation."""
+        return FlatPreconditioner(self.model, lam).factor
 
     def quadratic_forms(self, factor: Array) -> Array:
         r""":math:`e_i^\top H^{-1} e_i` for every datum, from the factor of ``H``."""
@@ -132,13 +144,90 @@ class Influence:
         return total
 
     def leverages(self, lam: float, factor: Array | None = None) -> Array:
-        r"""The diagonal of :math:`S(\lambda)`: :math:`\lambda w_i e_i^\top H(\lambda)^{-1} e_i`."""
+        r"""The diagonal of :math:`S(\lambda)`: :math:`\lambda w_i e_i^\top H(\lambda)^{-1} e_i`.
+
+        ``factor``, the Cholesky factor of :math:`H(\lambda)` where the caller has it, is
+        used by the banded path only.
+        """
+        if self.natural:
+            return natural_spline_leverages(self.model.layout.knots, self.weights, lam)
         factor = self.factor(lam) if factor is None else factor
         return float(lam) * self.weights * self.quadratic_forms(factor)
 
     def trace(self, lam: float, factor: Array | None = None) -> float:
         r""":math:`\operatorname{tr}S(\lambda)`, the effective number of parameters."""
         return float(np.sum(self.leverages(lam, factor)))
+
+
+def _is_natural_spline(model: FlatModel) -> bool:
+    """Whether the flat model is the natural cubic smoothing spline of its data times."""
+    layout, n = model.layout, model.layout.n_segments
+    if layout.degree != 3 or model.rule_panels is None or len(model.data_u) != n + 1:
+        return False
+    at_knots = np.array_equal(model.data_segment, np.minimum(np.arange(n + 1), n - 1))
+    u = model.data_u
+    return bool(at_knots and np.all(u[:-1] == 0.0) and u[-1] == 1.0 and np.all(model.weights > 0))
+
+
+def natural_spline_leverages(knots: Array, weights: Array, lam: float) -> Array:
+    r"""The leverages of the natural cubic smoothing spline with a knot at every datum.
+
+    Our objective :math:`\tfrac14\int f''^2 + \frac\lambda2\sum_i w_i(f(t_i) - y_i)^2` is
+    :math:`\sum_i w_i (y_i - f_i)^2 + \alpha\int f''^2` with :math:`\alpha = 1/(2\lambda)`.
+    In Reinsch's form (Green & Silverman 1994, §2.3), with the values ``g`` and second
+    derivatives ``γ`` at the inner knots, :math:`Q^\top g = R\gamma`, ``Q`` the second
+    divided differences and ``R`` tridiagonal with entries ``h/3``, ``h/6``,
+
+    .. math:: S = I - \alpha W^{-1} Q (R + \alpha Q^\top W^{-1} Q)^{-1} Q^\top,
+
+    whose diagonal needs the entries of the inverse of the pentadiagonal
+    :math:`R + \alpha Q^\top W^{-1}Q` inside its band (:func:`banded_inverse`, Hutchinson
+    & de Hoog 1985): :math:`O(n)`.
+    """
+    h = np.diff(np.asarray(knots, dtype=float))
+    w = np.asarray(weights, dtype=float)
+    n = len(h) + 1
+    if n < 3:
+        return np.ones(n)
+    alpha = 1.0 / (2.0 * float(lam))
+    a, c = 1.0 / h[:-1], 1.0 / h[1:]  # column j (inner knot j + 1): rows j, j + 1, j + 2
+    b = -a - c
+    inv_w = 1.0 / w
+    band = np.zeros((3, n - 2))  # upper band of A = R + α Qᵀ W⁻¹ Q
+    band[2] = (h[:-1] + h[1:]) / 3.0 + alpha * (
+        a * a * inv_w[:-2] + b * b * inv_w[1:-1] + c * c * inv_w[2:]
+    )
+    band[1, 1:] = h[1:-1] / 6.0 + alpha * (
+        b[:-1] * a[1:] * inv_w[1:-2] + c[:-1] * b[1:] * inv_w[2:-1]
+    )
+    band[0, 2:] = alpha * c[:-2] * a[2:] * inv_w[2:-2]
+    # factored with unit diagonal (D A D, D = diag(A)^-1/2): the entries α/h² of very short
+    # segments would otherwise dwarf the others' digits
+    scale = 1.0 / np.sqrt(band[2])
+    band[2] = 1.0
+    band[1, 1:] *= scale[:-1] * scale[1:]
+    band[0, 2:] *= scale[:-2] * scale[2:]
+    Z = banded_inverse(cholesky_banded(band, lower=False, check_finite=False))
+    Z[2] *= scale * scale
+    Z[1, 1:] *= scale[:-1] * scale[1:]
+    Z[0, 2:] *= scale[:-2] * scale[2:]
+
+    def z(j, k):  # (A⁻¹)[j, k] for |j - k| ≤ 2, zero outside 0 … n - 3
+        lo, hi = np.minimum(j, k), np.maximum(j, k)
+        ok = (lo >= 0) & (hi <= n - 3)
+        out = np.zeros(len(j))
+        out[ok] = Z[2 + lo[ok] - hi[ok], hi[ok]]
+        return out
+
+    r = np.arange(n)
+    # row r of Q: column r - 2 (its c), r - 1 (its b), r (its a)
+    columns = [(r - 2, np.r_[0.0, 0.0, c][:n]), (r - 1, np.r_[0.0, b, 0.0][:n])]
+    columns.append((r, np.r_[a, 0.0, 0.0][:n]))
+    quadratic = np.zeros(n)
+    for j, qj in columns:
+        for k, qk in columns:
+            quadratic += qj * qk * z(j, k)
+    return 1.0 - alpha * inv_w * quadratic
 
 
 def influence_trace(problem, lam: float | None = None) -> float:

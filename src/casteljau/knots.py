@@ -10,9 +10,12 @@ extrapolate by the ratio of their lengths; the flat preconditioner absorbs that
 (``benchmarks/gap_ratio.py`` measures iterations and accuracy at gap ratios 1 to 10⁵).
 
 Repeated times: when the knots sit at the data (the default rule), the points sharing a
-time are first merged into their weighted Riemannian mean, their weights summed, as R's
-``smooth.spline`` does (:func:`merge_repeated`); with ``segments=k`` or ``knots=`` the
-data lie between the knots and are fitted as they are.
+time -- closer than :data:`TIE_TOLERANCE` times the interquartile range of the times, as
+R's ``smooth.spline`` decides sameness -- are first merged into their weighted Riemannian
+mean, their weights summed (:func:`merge_repeated`); with ``segments=k`` or ``knots=``
+the data lie between the knots and are fitted as they are.  Without that tolerance, two
+fixes a few microseconds apart in a track of days would make a segment 10⁹ times shorter
+than the others, where no basis of double precision keeps the influence matrix's digits.
 """
 
 from __future__ import annotations
@@ -20,6 +23,10 @@ from __future__ import annotations
 import numpy as np
 
 from .manifolds.base import Array, Manifold
+
+#: Times closer than this fraction of their interquartile range are ties (R's
+#: ``smooth.spline``: ``tol = 1e-6 * IQR(x)``), merged with the default knots.
+TIE_TOLERANCE = 1e-6
 
 
 def default_segments(m: int) -> int:
@@ -63,17 +70,36 @@ def riemannian_mean(
     return x
 
 
+def tie_tolerance(t: Array) -> float:
+    """R's ``smooth.spline`` tolerance for the sameness of times: ``1e-6 · IQR(t)`` (of the
+    range where the interquartile range is 0)."""
+    t = np.asarray(t, dtype=float)
+    spread = float(np.subtract(*np.percentile(t, [75, 25])))
+    return TIE_TOLERANCE * (spread if spread > 0 else float(np.ptp(t)))
+
+
+def tie_groups(t: Array, tolerance: float) -> Array:
+    """The group of every time: times in one bin of width ``tolerance`` (around the mean,
+    as R bins them) are ties.  ``tolerance = 0``: equal times only."""
+    t = np.asarray(t, dtype=float)
+    if tolerance <= 0:
+        return np.unique(t, return_inverse=True)[1].reshape(-1)
+    return np.unique(np.round((t - np.mean(t)) / tolerance), return_inverse=True)[1].reshape(-1)
+
+
 def merge_repeated(
-    manifold: Manifold, t: Array, data: Array, weights: Array
+    manifold: Manifold, t: Array, data: Array, weights: Array, tolerance: float = 0.0
 ) -> tuple[Array, Array, Array, Array]:
     """Points sharing a time merged into their weighted mean, with their weights summed.
 
-    ``t`` is non-decreasing.  Returns ``(times, points, weights, index)``: the distinct
-    times, one point and weight per time, and for every input point the index of the
-    point it was merged into.
+    ``t`` is non-decreasing; times within one bin of width ``tolerance`` count as shared
+    (:func:`tie_groups`) and the group takes its first time, as in R's ``smooth.spline``.
+    Returns ``(times, points, weights, index)``: the distinct times, one point and weight
+    per time, and for every input point the index of the point it was merged into.
     """
-    times, start, index = np.unique(t, return_index=True, return_inverse=True)
-    index = index.reshape(-1)
+    index = tie_groups(t, tolerance)
+    _, start = np.unique(index, return_index=True)
+    times = np.asarray(t, dtype=float)[start]
     points = np.array(data[start], dtype=float)
     summed = np.bincount(index, weights=weights, minlength=len(times)).astype(float)
     counts = np.bincount(index, minlength=len(times))

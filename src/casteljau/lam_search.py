@@ -80,6 +80,9 @@ GRID_PER_DECADE = 2
 #: Absolute tolerance of the Brent refinement, in decades of λ.
 SEARCH_XATOL = 1e-8
 
+#: Scores closer than this (relative) are equal: the criterion's rounding.
+SCORE_TIES = 1e-10
+
 #: The search ends when the choice moves by less than this many decades between two fits.
 LAM_TOLERANCE = 1e-2
 
@@ -204,8 +207,9 @@ class _Criterion:
         """``(score, tr S, predicted x)`` at λ."""
         p = self.problem
         flat = FlatPreconditioner(p.flat_model, lam)
-        q = self.influence.quadratic_forms(flat.factor)
-        trace = float(lam * np.sum(p.weights * q))
+        leverage = self.influence.leverages(lam, flat.factor)
+        q = leverage / (lam * p.weights)  # e_kᵀH⁻¹e_k of every merged point
+        trace = float(np.sum(leverage))
         x_lam = self._predict(flat, lam, self.grad_data)
         w = self.input_weights
         if self.method == "gcv" or self.folds is None:
@@ -234,10 +238,11 @@ class _Criterion:
             self.linearise(result.x)
             return self(result.lam)[0]
         p, lam = self.problem, result.lam
-        q = self.influence.quadratic_forms(self.influence.factor(lam))
+        leverage = self.influence.leverages(lam)
+        q = leverage / (lam * p.weights)
         r, w = p.residuals(result.x), self.input_weights
         if self.method == "gcv":
-            trace = float(lam * np.sum(p.weights * q))
+            trace = float(np.sum(leverage))
             denominator = max(1.0 - trace / self.count, 1e-12) ** 2
             return float(np.sum(w * r**2)) / self.total_weight / denominator
         share = lam * w * q[p.input_index]
@@ -290,11 +295,13 @@ def _folds(m: int, folds: int, random_state: int | None) -> list[Array]:
     return [np.sort(part) for part in np.array_split(order, folds)]
 
 
-def _search(criterion: _Criterion, lo: float, hi: float):
+def _search(criterion: _Criterion, lo: float, hi: float, current: float | None = None):
     """One pass over the admissible range: grid, then Brent around the best grid value.
 
-    Returns ``(best decade, tried)`` with ``tried`` the ``(s, score, tr S, x(λ))`` of every
-    λ evaluated; the best is the lowest score among them.
+    Returns ``(best, tried)`` with ``tried`` the ``(s, score, tr S, x(λ))`` of every λ
+    evaluated (in decades ``s`` of λ/λ₀) and ``best`` the entry of the lowest score; the
+    decade ``current`` (the last fit's) is evaluated too, and kept as the best where no
+    other scores lower by more than the criterion's rounding (:data:`SCORE_TIES`).
     """
     tried: list[tuple[float, float, float, Array]] = []
 
@@ -311,6 +318,10 @@ def _search(criterion: _Criterion, lo: float, hi: float):
     around = (float(max(lo, grid[k] - step)), float(min(hi, grid[k] + step)))
     minimize_scalar(score, bounds=around, method="bounded", options={"xatol": SEARCH_XATOL})
     best = min(tried, key=lambda entry: entry[1])
+    if current is not None:
+        score(current)
+        if tried[-1][1] <= best[1] * (1.0 + SCORE_TIES):
+            best = tried[-1]
     return best, tried
 
 
@@ -346,17 +357,21 @@ def select_lam(
     tried: list = []
     while True:
         criterion.linearise(x)
-        best, tried = _search(criterion, lo, hi)
+        current = None if result is None else float(np.log10(result.lam / criterion.scale))
+        best, tried = _search(criterion, lo, hi, current)
         s, x_pred = best[0], best[3]
         lam = criterion.scale * 10.0**s
         choices.append(lam)
-        if result is not None and abs(np.log10(lam / result.lam)) < LAM_TOLERANCE:
-            break  # the fit's own linearisation confirms its λ
-        if fits == MAX_FITS:
+        confirmed = result is not None and abs(np.log10(lam / result.lam)) < LAM_TOLERANCE
+        if result is not None and (lam == result.lam or fits == MAX_FITS):
             break
+        # the fit at the best λ of this pass; when the pass confirms the last fit's λ (its
+        # own linearisation), this last fit starts at its optimum and moves only a little
         result = solve(problem.with_lam(lam), x_pred, solver, time_axis, options)
         fits += 1
         x = result.x
+        if confirmed:
+            break
     result.lam_search = LamSearch(
         method=method,
         lams=np.array([criterion.scale * 10.0 ** entry[0] for entry in tried]),

@@ -35,7 +35,7 @@ from .curve import (
 )
 from .discretisation import DEFAULT_PANELS, AccelerationRule
 from .initial import start_curve
-from .knots import default_knots, merge_repeated
+from .knots import default_knots, merge_repeated, tie_groups, tie_tolerance
 from .manifolds.base import Array, Manifold
 from .manifolds.power import Power
 from .preconditioner import FlatModel, FlatPreconditioner
@@ -185,6 +185,9 @@ class FittingProblem:
         self.input_weights = frozen(weights)
         self.input_index = np.arange(m)
         repeated = np.diff(t) == 0
+        if np.isfinite(lam) and knots is None and segments is None:
+            tolerance = tie_tolerance(t)  # R's sameness of times, for knots at the data
+            repeated = np.diff(tie_groups(t, tolerance)) == 0
         if np.any(repeated) and np.isinf(lam):
             i = int(np.argmax(repeated))
             raise ValueError(
@@ -193,7 +196,9 @@ class FittingProblem:
                 "finite lam (points sharing a time are then merged into their mean)"
             )
         if np.any(repeated) and knots is None and segments is None:
-            t, data, weights, self.input_index = merge_repeated(manifold, t, data, weights)
+            t, data, weights, self.input_index = merge_repeated(
+                manifold, t, data, weights, tolerance
+            )
             m = len(t)
             if m < 2:
                 raise ValueError("t: need at least 2 distinct times, got 1")

@@ -239,6 +239,8 @@ class FlatModel:
         self.acceleration_band = _trim(
             _blocks_to_band(self.index, self.weight, starts, blocks, self.n_y)
         )
+        #: panels per segment of the rule (``None``: the paper's grid)
+        self.rule_panels = rule.panels
         self.weights = np.asarray(weights, dtype=float)
         self.data_segment, self.data_u = segment[n_acc:], u[n_acc:]
         if len(self.data_u):
@@ -345,15 +347,20 @@ class FlatPreconditioner:
             if ridge_band.shape[0] > band.shape[0]:
                 pad = np.zeros((ridge_band.shape[0] - band.shape[0], band.shape[1]))
                 band = np.vstack([pad, band])
-        # the mean diagonal of H_y (= H for K >= 3): the ridge's scale.  No ridge where H is
-        # positive definite: the factor is then that of H itself, which the influence
-        # trace needs exactly.
+        # No ridge where H is positive definite: the factor is then that of H itself, which
+        # the influence trace needs exactly.  Where rounding still fails the factorisation
+        # (segments 10⁴ and more apart in length), the diagonal is raised by a few units of
+        # rounding, relative to each entry; a singular H (λ = 0) gets a ridge relative to
+        # the mean diagonal of H_y (= H for K >= 3).
         scale = float(np.mean(band[-1]))
-        boosts = (0.0, 1.0, 1e2, 1e4, 1e6) if model.definite(lam) else (1.0, 1e2, 1e4, 1e6)
-        for boost in boosts:  # rounding can make a singular H indefinite
-            self.ridge = RIDGE * boost * scale
+        ridges = [RIDGE * boost * scale * ridge_band for boost in (1.0, 1e2, 1e4, 1e6)]
+        if model.definite(lam):
+            raised = [relative * band[-1:] for relative in (0.0, 1e-15, 1e-14, 1e-13, 1e-12)]
+            ridges = raised + ridges
+        for ridge in ridges:  # rounding can make a singular H indefinite
+            self.ridge = float(np.max(ridge))
             shifted = band.copy()
-            shifted[band.shape[0] - ridge_band.shape[0] :] += self.ridge * ridge_band
+            shifted[band.shape[0] - ridge.shape[0] :] += ridge
             try:
                 self.factor = cholesky_banded(shifted, lower=False, check_finite=False)
                 break

@@ -207,7 +207,7 @@ class StoppingTest:
         return max(self.criteria.decrement_tolerance * abs(f), self.decrement_floor, _TINY)
 
     def stationary(self, f: float, decrement: float | None) -> bool:
-        """Whether the decrement (``None`` unless :attr:`by_decrement`) says converged: at
+        r"""Whether the decrement (``None`` unless :attr:`by_decrement`) says converged: at
         most its threshold, or at most the cost itself where that is rounding noise (a sum
         of squares at zero: :math:`F - F_* \le F`)."""
         if decrement is None:
