@@ -212,21 +212,24 @@ def natural_spline_leverages(knots: Array, weights: Array, lam: float) -> Array:
     Z[1, 1:] *= scale[:-1] * scale[1:]
     Z[0, 2:] *= scale[:-2] * scale[2:]
 
-    def z(j, k):  # (A⁻¹)[j, k] for |j - k| ≤ 2, zero outside 0 … n - 3
-        lo, hi = np.minimum(j, k), np.maximum(j, k)
-        ok = (lo >= 0) & (hi <= n - 3)
-        out = np.zeros(len(j))
-        out[ok] = Z[2 + lo[ok] - hi[ok], hi[ok]]
+    # row r of Q has, in the columns r - 2, r - 1, r, the entries c[r-2], b[r-1], a[r]
+    # (zero outside 0 … n - 3); its quadratic form with A⁻¹ needs the band of A⁻¹ there
+    def padded(values, offset):  # values[j] for column j, at index j + offset, zero elsewhere
+        out = np.zeros(n + 2)
+        out[offset : offset + len(values)] = values
         return out
 
-    r = np.arange(n)
-    # row r of Q: column r - 2 (its c), r - 1 (its b), r (its a)
-    columns = [(r - 2, np.r_[0.0, 0.0, c][:n]), (r - 1, np.r_[0.0, b, 0.0][:n])]
-    columns.append((r, np.r_[a, 0.0, 0.0][:n]))
-    quadratic = np.zeros(n)
-    for j, qj in columns:
-        for k, qk in columns:
-            quadratic += qj * qk * z(j, k)
+    c_r, b_r, a_r = padded(c, 2)[:n], padded(b, 1)[:n], padded(a, 0)[:n]
+    d = padded(Z[2], 2)  # (A⁻¹)[j, j] at index j + 2
+    e = padded(Z[1, 1:], 2)  # (A⁻¹)[j, j + 1]
+    f = padded(Z[0, 2:], 2)  # (A⁻¹)[j, j + 2]
+    r = np.arange(n)  # column r - 2 sits at index r of the padded arrays
+    quadratic = (
+        c_r * c_r * d[r]
+        + b_r * b_r * d[r + 1]
+        + a_r * a_r * d[r + 2]
+        + 2.0 * (c_r * b_r * e[r] + b_r * a_r * e[r + 1] + c_r * a_r * f[r])
+    )
     return 1.0 - alpha * inv_w * quadratic
 
 

@@ -67,7 +67,7 @@ from scipy.optimize import minimize_scalar
 from .influence import Influence
 from .manifolds.base import Array
 from .objective import FittingProblem
-from .preconditioner import FlatPreconditioner
+from .preconditioner import FlatModel, FlatPreconditioner
 from .result import FitResult, solve
 from .validation import check_count
 
@@ -278,8 +278,6 @@ def _crossing(f: Callable[[float], float], a: float, b: float) -> float:
 
 def _with_weights(problem: FittingProblem, weights: Array):
     """The flat model of ``problem`` with other data weights (a fold held out)."""
-    from .preconditioner import FlatModel
-
     return FlatModel(problem.layout, problem._segment, problem._u, problem.rule, weights)
 
 

@@ -197,7 +197,7 @@ class StoppingTest:
         self.gradient_tolerance = 0.0 if self.by_decrement else tolerance
         self.gradient_threshold = self.gradient_tolerance * gnorm0
         self.near_stationary = STATIONARY_FRACTION * gnorm0  # see minimize's Returns section
-        self.best_decrement, self.best_at = math.inf, 0
+        self.best_decrement, self.best_cost, self.best_at = math.inf, math.inf, 0
 
     # -- the Newton decrement -----------------------------------------------------------
 
@@ -294,12 +294,16 @@ class StoppingTest:
             return Stop(True, self.gradient_reason(gnorm))
         if decrement is not None:
             # Small cost changes and short steps are expected below the cost's rounding
-            # floor, where the decrement still falls: only a decrement that stops falling
-            # ends the run.
+            # floor, where the decrement still falls: only a run where neither the cost
+            # (beyond its rounding) nor the decrement has fallen for a while has stalled.
             if decrement < self.best_decrement:
                 self.best_decrement, self.best_at = decrement, k
-            elif k - self.best_at >= STALLED_ITERATIONS:
-                what = f"the Newton decrement fell no further in {STALLED_ITERATIONS} steps"
+            if not math.isfinite(self.best_cost) or f < self.best_cost - self.rounding_floor(f):
+                self.best_cost, self.best_at = f, k
+            if k - self.best_at >= STALLED_ITERATIONS:
+                what = (
+                    f"neither the cost nor the Newton decrement fell in {STALLED_ITERATIONS} steps"
+                )
                 return Stop(False, self.not_at_minimum(what, f, decrement))
             return self._limits(k, x, f, gnorm)
         for what, met in (
