@@ -1,7 +1,8 @@
 """λ by GCV on real storm tracks: time and nonlinear fits per track, beside scipy's GCV.
 
-The first ``--tracks`` IBTrACS tracks with at least 5 distinct times (scipy's least) (hours since their first fix),
-each fitted with ``fit(Sphere(2), x, hours)`` (λ by GCV, the default), and, as the peer,
+The first ``--tracks`` IBTrACS tracks with at least 5 distinct times (scipy's least; hours
+since their first fix), each fitted with ``fit(Sphere(2), x, hours, lam="gcv")`` (the
+default), and, as the peer,
 ``scipy.interpolate.make_smoothing_spline(lam=None)`` on each of the three coordinates of
 the unit vectors (GCV per coordinate, on ℝ³).  Medians and totals in the same run::
 
