@@ -84,12 +84,45 @@ def run_case(manifold, t, data, truth, lam):
     return result.lam, error, fits, seconds, result.converged
 
 
+def units_table() -> None:
+    """One SO(3) track of 20 s with date-time stamps, fitted by default with its float times
+    in hours (the default ``time_unit``), in seconds, and rescaled to [0, 1]."""
+    rng = np.random.default_rng(2024)
+    manifold, t, data, truth = so3_case(rng, 60)
+    seconds = 2.0 * t  # 20 s of motion
+    stamps = np.datetime64("2026-01-01T00:00:00") + (seconds * 1e6).astype("timedelta64[us]")
+    print("\n### One SO(3) track of 20 s with date-time stamps, default fit\n")
+    print("| times given as | λ chosen | mean error to the truth ° | λ = 10 instead: error ° |")
+    print("|---|---|---|---|")
+    grid = np.linspace(seconds[0], seconds[-1], 801)
+    truth_s = truth(grid / 2.0)
+    cases = (
+        ("date-times, time_unit='h'", stamps, dict(time_unit="h"), grid / 3600.0),
+        ("date-times, time_unit='s'", stamps, dict(time_unit="s"), grid),
+        ("floats in [0, 1]", seconds / seconds[-1], {}, grid / seconds[-1]),
+    )
+    for label, times, options, float_grid in cases:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            chosen = casteljau.fit(manifold, data, times, **options)
+            fixed = casteljau.fit(manifold, data, times, lam=10.0, **options)
+        errors = []
+        for result in (chosen, fixed):
+            relative = float_grid - float_grid[0] + result.curve.domain[0]
+            errors.append(np.rad2deg(np.mean(manifold.dist(result.curve(relative), truth_s))))
+        print(f"| {label} | {chosen.lam:.4g} | {errors[0]:.3f} | {errors[1]:.2f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=9, help="runs per manifold (default 9)")
     parser.add_argument("--points", type=int, default=60, help="samples per path (default 60)")
+    parser.add_argument("--units", action="store_true", help="only the time-unit table")
     args = parser.parse_args()
     print(f"casteljau {getattr(casteljau, '__version__', '?')} from {casteljau.__file__}")
+    units_table()
+    if args.units:
+        return
     for name, make in (("S²", sphere_case), ("SO(3)", so3_case)):
         print(f"\n### {name}: {args.points} irregular samples, {NOISE_DEGREES}° noise\n")
         print(

@@ -41,8 +41,9 @@ weights are :math:`\omega = \ell c_k/\delta^4`.
   derivative, and the Gauss rule of the smooth integrand :math:`\|\nabla_t\dot B\|^2`
   errs by :math:`O(\ell^{2q})`.  The discrete :math:`A` is therefore a second-order
   approximation of :math:`\tfrac14\int\|\nabla_t\dot B\|^2`: its relative error falls as
-  :math:`\text{panels}^{-2}` (measured in ``tests/test_discretisation.py``; about
-  ``1e-4`` on a unit-speed curve of S² with segments of length 0.3 at ``panels = 1``).
+  :math:`\text{panels}^{-2}` (``tests/test_discretisation.py``: on a fitted curve of S²
+  with speed about 1.2 and segments 0.3 long, 9.0e-4, 2.2e-4, 5.5e-5 and 1.4e-5 at 1, 2, 4
+  and 8 panels, against 400 panels).
 * The work is :math:`3q\cdot\text{panels}` evaluations per segment: it grows with the
   segments, and no segment, however short, goes unpenalised.
 
