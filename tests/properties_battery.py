@@ -10,8 +10,9 @@ injectivity radius where it is smaller; on Hⁿ and SPD within a distance 4 or 5
 origin, beyond which the coordinates' rounding swamps any tolerance), 2 to 8 points,
 uneven times, times far from 0 (offsets 1e6, 1e12) and spans from 1e-3 to 1e6 (λ
 scaled with the span so that acceleration and data term keep their balance), knots at
-the data or equally spaced with data between them, fitting and interpolation, 101 to
-30001 samples.
+the data or equally spaced with data between them, fitting and interpolation, and both
+discretisations of the acceleration: the default Gauss stencils in every segment (1 or 2
+panels) and the paper's uniform grid of 101 to 30001 samples.
 
 Three properties of :class:`casteljau.FittingProblem` and :func:`casteljau.fit`:
 
@@ -134,7 +135,12 @@ TIME_CHANGES: tuple[tuple[float, float], ...] = (
     (1e-3, 5.0),
     (1.0 / 24.0, 0.0),
 )
-SMALL_SAMPLES = (101, 201, 401, 1601)
+#: Discretisations of the acceleration the checks draw from: ``None`` is the default rule
+#: (Gauss stencils in every segment, :mod:`casteljau.discretisation`), a number ``N`` the
+#: paper's uniform grid of ``N`` samples.
+SMALL_SAMPLES = (None, 101, 201, 401, 1601)
+#: Panels per segment of the default rule, drawn when a problem uses it.
+PANELS = (1, 2)
 LARGE_SAMPLES = (10001, 30001)
 
 
@@ -191,17 +197,19 @@ class Spec:
     m: int
     degree: int
     lam: float  # before the division by scale³
-    samples: int
+    samples: int | None  # None: the default rule (Gauss stencils in every segment)
     scale: float
     offset: float
     uneven: bool
     segments: int | None  # None: one segment between consecutive data
     steps: tuple[float, float]  # range of the geodesic steps between data
+    panels: int | None = None  # panels per segment of the default rule (None: its default)
 
     def __str__(self) -> str:
         knots = "data" if self.segments is None else f"{self.segments} equal"
+        rule = rule_name(self.samples, self.panels)
         return (
-            f"m={self.m} K={self.degree} λ={self.lam:g}/scale³ N={self.samples} "
+            f"m={self.m} K={self.degree} λ={self.lam:g}/scale³ {rule} "
             f"t={self.offset:g}+{self.scale:g}·τ {'uneven' if self.uneven else 'even'} "
             f"knots={knots} steps {self.steps[0]:.2f}-{self.steps[1]:.2f}"
         )
@@ -211,11 +219,11 @@ def draw_spec(
     entry: Entry,
     rng: np.random.Generator,
     degree: int,
-    samples: Sequence[int] = SMALL_SAMPLES,
+    samples: Sequence[int | None] = SMALL_SAMPLES,
     frames: Sequence[tuple[float, float]] = FRAMES,
     hard: bool = False,
 ) -> Spec:
-    """A random problem shape: data count, λ, samples, time frame, knots, step range.
+    """A random problem shape: data count, λ, discretisation, time frame, knots, step range.
 
     ``hard``: the longest chain of segments (8 data, one segment between neighbours),
     uneven times and the largest steps -- where errors along the C¹ chain build up.
@@ -227,34 +235,46 @@ def draw_spec(
         segments = int(rng.integers(1, m - 1))  # data between the knots
     n_segments = m - 1 if segments is None else segments
     scale, offset = frames[rng.integers(len(frames))]
+    lam = np.inf if interpolate else float(rng.choice([0.1, 1.0, 10.0, 100.0]))
+    size = samples[rng.integers(len(samples))]
+    panels = None
+    if size is None:  # the default rule
+        panels = int(rng.choice(PANELS))
+    else:
+        size = max(int(size), degree * n_segments + 1)
     return Spec(
         m=m,
         degree=degree,
-        lam=np.inf if interpolate else float(rng.choice([0.1, 1.0, 10.0, 100.0])),
-        samples=max(int(samples[rng.integers(len(samples))]), degree * n_segments + 1),
+        lam=lam,
+        samples=size,
         scale=scale,
         offset=offset,
         uneven=hard or bool(rng.random() < 0.75),
         segments=segments,
         steps=(0.1, entry.max_step * (1.0 if hard else float(rng.choice([0.4, 0.7, 1.0])))),
+        panels=panels,
     )
+
+
+def rule_name(samples: int | None, panels: int | None) -> str:
+    """``N=…`` for the paper's grid, ``gauss×panels`` for the default rule."""
+    return f"N={samples}" if samples is not None else f"gauss×{panels or 1}"
 
 
 def build_problem(entry: Entry, spec: Spec, rng: np.random.Generator) -> FittingProblem:
     """The problem of ``spec``: data a random walk, times ``offset + scale·τ``, λ/scale³."""
     data = random_walk(entry, rng, spec.m, *spec.steps)
     t = spec.offset + spec.scale * dyadic_times(rng, spec.m, spec.uneven)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # uneven segments: wanted here
-        return FittingProblem(
-            entry.manifold,
-            data,
-            t,
-            lam=spec.lam / spec.scale**3,
-            degree=spec.degree,
-            samples=spec.samples,
-            segments=spec.segments,
-        )
+    return FittingProblem(  # (uneven segments no longer warn: nothing to silence)
+        entry.manifold,
+        data,
+        t,
+        lam=spec.lam / spec.scale**3,
+        degree=spec.degree,
+        samples=spec.samples,
+        segments=spec.segments,
+        panels=spec.panels,
+    )
 
 
 def length_scale(problem: FittingProblem, x: Array) -> float:
@@ -290,8 +310,8 @@ def optimised(
     problem: FittingProblem, rng: np.random.Generator, size: float, max_iterations: int = 10
 ) -> Array:
     """Near the optimum of a neighbouring problem (``max_iterations`` solver steps): the
-    data moved by ``size``, λ halved (for a finite λ), at most 101 samples (cheaper; the
-    curve is as smooth).
+    data moved by ``size``, λ halved (for a finite λ), the same discretisation (on the
+    paper's grid at most 101 samples: cheaper, and the curve is as smooth).
 
     Free points of the same layout, so a point of ``problem`` too: a smooth curve close
     to its optimum, where the gradient is small but well above rounding (at
@@ -299,27 +319,28 @@ def optimised(
     """
     M = problem.base
     data = M.exp(problem.data, size * unit_tangent(M, problem.data, rng))
-    samples = max(min(problem.samples, 101), problem.degree * problem.layout.n_segments + 1)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        near = FittingProblem(
-            M,
-            data,
-            problem.t,
-            lam=problem.lam if problem.interpolation else 0.5 * problem.lam,
-            degree=problem.degree,
-            samples=samples,
-            knots=problem.knots,
-            weights=problem.weights,
-        )
-        return minimize(near, near.initial_point(), max_iterations=max_iterations).x
+    samples = problem.samples  # None: the default rule, with the problem's panels
+    if samples is not None:
+        samples = max(min(samples, 101), problem.degree * problem.layout.n_segments + 1)
+    near = FittingProblem(
+        M,
+        data,
+        problem.t,
+        lam=problem.lam if problem.interpolation else 0.5 * problem.lam,
+        degree=problem.degree,
+        samples=samples,
+        knots=problem.knots,
+        weights=problem.weights,
+        panels=problem.panels,
+    )
+    return minimize(near, near.initial_point(), max_iterations=max_iterations).x
 
 
 def draw_admissible(
     entry: Entry,
     rng: np.random.Generator,
     degree: int,
-    samples: Sequence[int],
+    samples: Sequence[int | None],
     frames: Sequence[tuple[float, float]],
     tally: Tally,
     hard: bool = False,
@@ -542,18 +563,34 @@ def random_isometry(M: Manifold, rng: np.random.Generator) -> Isometry:
 
 
 def cost_rounding(problem: FittingProblem, x: Array) -> float:
-    """The relative rounding error to expect in ``F(x)``: ``2εX/‖r‖ · A/F``.
+    r"""The relative rounding error to expect in ``F(x)``: ``2εX·sqrt(Σ ω_j² r_j²)/F``.
 
-    Every residual ``r_j`` of the acceleration (of order Δs²) is a difference of curve
-    points whose coordinates, of size ``X``, carry rounding errors of order ``εX``; so
-    ``A = Σ r_j²/Δs³`` carries a relative error of order ``2εX/‖r‖`` (``‖r‖² = AΔs³``),
-    in any implementation that evaluates points and then differences them.  It is about
-    1e-9 for a short, nearly straight curve at 30001 samples.
+    The acceleration is a weighted sum of squared second differences,
+    :math:`A = \sum_j \omega_j r_j^2` over stencils :math:`(s_j - \delta_j, s_j, s_j +
+    \delta_j)` with residuals :math:`r_j = d(\operatorname{mid}(B(s_j - \delta_j), B(s_j +
+    \delta_j)), B(s_j))` (:mod:`casteljau.discretisation`; on the paper's grid
+    :math:`\omega_j = 1/\Delta s^3`, per segment :math:`\omega_j = h c_k/\delta^4`).  Every
+    ``r_j`` (of order δ²) is a difference of curve points whose coordinates, of size
+    ``X``, carry rounding errors of order ``εX``, so it carries an absolute error of about
+    ``εX``; then :math:`\delta A = 2\sum_j \omega_j r_j\,\delta r_j`, errors of random sign
+    adding in quadrature, is about :math:`2\varepsilon X\sqrt{\sum_j \omega_j^2 r_j^2}`, in
+    any implementation that evaluates points and then differences them.  On the grid this
+    is the former estimate :math:`2\varepsilon X/\|r\|` of the relative error of ``A``
+    (:math:`\|r\|^2 = \sum_j r_j^2 = A\Delta s^3`); with uneven weights (short segments
+    weigh :math:`h^{-3}`) the stencils with the largest :math:`\omega_j r_j` dominate.
+    The residuals are computed here from the curve at the rule's times; the relative error
+    of ``F`` is that of ``A`` times ``A/F``.  It is about 1e-9 for a short, nearly
+    straight curve at 30001 samples.
     """
-    acc, data_term = problem.parts(x)
+    M, rule = problem.base, problem.rule
     size = 1.0 + float(np.max(np.abs(problem.control_points(x))))
-    norm = np.sqrt(max(acc, 0.0) * problem.sample_step**3)
-    return 2 * EPS * size / max(norm, TINY) * acc / max(acc + data_term, TINY)
+    points = problem.curve(x)._evaluate(rule.times)  # times relative to the origin
+    mid = M.geodesic(points[rule.left], points[rule.right], 0.5)
+    residual = M.dist(mid, points[rule.centre])
+    # sqrt(Σ ω_j² r_j²): the stencils' rounding errors added in quadrature (see above)
+    spread = float(np.sqrt(np.sum((rule.weight * residual) ** 2)))
+    acc, data_term = problem.parts(x)
+    return 2 * EPS * size * spread / max(acc + data_term, TINY)
 
 
 @dataclass
@@ -576,18 +613,17 @@ class IsometryCheck:
 
 def moved_problem(problem: FittingProblem, phi: Isometry) -> FittingProblem:
     """The same problem with its data moved by ``phi``."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        return FittingProblem(
-            problem.base,
-            phi.point(problem.data),
-            problem.t,
-            lam=problem.lam,
-            degree=problem.degree,
-            samples=problem.samples,
-            knots=problem.knots,
-            weights=problem.weights,
-        )
+    return FittingProblem(
+        problem.base,
+        phi.point(problem.data),
+        problem.t,
+        lam=problem.lam,
+        degree=problem.degree,
+        samples=problem.samples,
+        knots=problem.knots,
+        weights=problem.weights,
+        panels=problem.panels,
+    )
 
 
 def isometry_check(problem: FittingProblem, x: Array, phi: Isometry) -> IsometryCheck:
@@ -683,26 +719,26 @@ class TimeChangeProblem:
     tau: Array  # dyadic times from 0
     lam: float
     degree: int
-    samples: int
+    samples: int | None  # None: the default rule (Gauss stencils in every segment)
 
     def __str__(self) -> str:
-        return f"m={len(self.tau)} K={self.degree} λ={self.lam:g} N={self.samples}"
+        rule = rule_name(self.samples, None)
+        return f"m={len(self.tau)} K={self.degree} λ={self.lam:g} {rule}"
 
 
 def time_change_problem(entry: Entry, rng: np.random.Generator, degree: int) -> TimeChangeProblem:
-    """3-5 data, steps up to half the manifold's largest, dyadic uneven times, λ ≤ ∞.
+    """3-5 data, steps up to half the manifold's largest, dyadic uneven times, λ ≤ ∞, and
+    the default discretisation or the paper's grid (even odds).
 
     Shorter steps than the gradient checks use: a fit is to end at a smooth optimum,
     away from the cut locus (convergence there is another matter).
     """
     m = int(rng.integers(3, 6))
-    return TimeChangeProblem(
-        data=random_walk(entry, rng, m, 0.1, 0.5 * entry.max_step),
-        tau=dyadic_times(rng, m),
-        lam=float(rng.choice([1.0, 10.0, 100.0, np.inf])),
-        degree=degree,
-        samples=max(101, 10 * degree * (m - 1) + 1),
-    )
+    data = random_walk(entry, rng, m, 0.1, 0.5 * entry.max_step)
+    tau = dyadic_times(rng, m)
+    lam = float(rng.choice([1.0, 10.0, 100.0, np.inf]))
+    samples = None if rng.random() < 0.5 else max(101, 10 * degree * (m - 1) + 1)
+    return TimeChangeProblem(data=data, tau=tau, lam=lam, degree=degree, samples=samples)
 
 
 def time_change_check(
@@ -712,17 +748,15 @@ def time_change_check(
     the convergence reports.  ``lam_power`` is the exponent of ``a`` in the scaled λ (3
     is right; any other makes a different problem, which shows the check can fail)."""
     M, data, tau = entry.manifold, case.data, case.tau
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        ref = fit(M, data, tau, lam=case.lam, degree=case.degree, samples=case.samples)
-        moved = fit(
-            M,
-            data,
-            a * tau + b,
-            lam=case.lam / a**lam_power,
-            degree=case.degree,
-            samples=case.samples,
-        )
+    ref = fit(M, data, tau, lam=case.lam, degree=case.degree, samples=case.samples)
+    moved = fit(
+        M,
+        data,
+        a * tau + b,
+        lam=case.lam / a**lam_power,
+        degree=case.degree,
+        samples=case.samples,
+    )
     # dyadic evaluation times (exact after the shift): the data times and midpoints
     s = np.sort(np.concatenate([tau, 0.5 * (tau[:-1] + tau[1:])]))
     spread = float(np.max(M.dist(data[:, None], data[None, :])))
@@ -782,12 +816,19 @@ class Tally:
         return "\n".join([head, *self.notes[:limit], *more])
 
 
-def sample_schedule(rng: np.random.Generator, samples: Sequence[int], problems: int) -> list:
-    """Samples per problem: the first (the hard one: long, so costly already) gets the
-    fewest, the others every remaining size once, in random order, before any twice."""
-    sizes = sorted(int(n) for n in samples)
-    rest = list(rng.permutation(sizes[1:])) if len(sizes) > 1 else sizes
-    return [sizes[0]] + [int(rest[k % len(rest)]) for k in range(problems - 1)]
+def sample_schedule(
+    rng: np.random.Generator, samples: Sequence[int | None], problems: int
+) -> list[int | None]:
+    """The discretisation per problem: the first (the hard one: long, so costly already)
+    gets the cheapest -- the default rule (``None``, a few stencils per segment) if it is
+    among ``samples``, else the fewest samples -- and the others every remaining size once,
+    in random order, before any twice.  The default rule, the library's, is among the
+    remaining ones as well: it is not only tried on the hard shape."""
+    default = [None] if any(n is None for n in samples) else []
+    sizes = default + sorted(int(n) for n in samples if n is not None)
+    remaining = default + sizes[1:] if default else sizes[1:]
+    rest = [remaining[int(i)] for i in rng.permutation(len(remaining))] if remaining else sizes
+    return [sizes[0]] + [rest[k % len(rest)] for k in range(problems - 1)]
 
 
 def run_gradient_case(
@@ -795,7 +836,7 @@ def run_gradient_case(
     degree: int,
     problems: int,
     seed: int = 0,
-    samples: Sequence[int] = SMALL_SAMPLES,
+    samples: Sequence[int | None] = SMALL_SAMPLES,
     frames: Sequence[tuple[float, float]] = FRAMES,
     optimised_share: float = 0.3,
     hard_first: bool = True,
@@ -844,7 +885,7 @@ def run_isometry_case(
     degree: int,
     problems: int,
     seed: int = 0,
-    samples: Sequence[int] = SMALL_SAMPLES,
+    samples: Sequence[int | None] = SMALL_SAMPLES,
     hard_first: bool = True,
 ) -> Tally:
     """Isometry checks on ``problems`` random problems (unit time frame), the first a

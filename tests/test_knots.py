@@ -12,15 +12,7 @@ import pytest
 
 import casteljau
 from casteljau import Euclidean, FittingProblem, Sphere, fit, interpolate
-from casteljau.knots import (
-    MAX_KNOT_STEP,
-    MIN_KNOT_STEP,
-    default_knots,
-    default_samples,
-    merge_repeated,
-    riemannian_mean,
-)
-from casteljau.objective import MAX_STEP_RATIO
+from casteljau.knots import default_knots, default_segments, merge_repeated, riemannian_mean
 
 S2 = Sphere(2)
 
@@ -69,26 +61,77 @@ def test_interpolation_on_other_knots_names_knots_t():
         interpolate(S2, x, t, segments=3)
 
 
-def test_default_knots_are_bounded_in_ratio_and_samples_grow():
+def clustered_times(rng: np.random.Generator) -> np.ndarray:
+    """Uneven times with a cluster: steps 0.5-1.5, a gap of 20, two steps of 2e-4, a gap
+    of 20 (gap ratio 1e5 on both sides of the cluster), steps 0.5-1.5."""
+    steps = [rng.uniform(0.5, 1.5, 8), [20.0, 2e-4, 2e-4, 20.0], rng.uniform(0.5, 1.5, 8)]
+    return np.concatenate([[0.0], np.cumsum(np.concatenate(steps))])
+
+
+def r_tie_tolerance(t: np.ndarray) -> float:
+    """R's smooth.spline sameness of times, 1e-6 · IQR(t): times closer are ties."""
+    return 1e-6 * float(np.subtract(*np.percentile(t, [75, 25])))
+
+
+def test_default_knots_are_every_distinct_time_however_clustered():
     rng = np.random.default_rng(1)
-    t = np.cumsum(np.concatenate([[0.0], rng.uniform(0.5, 1.5, 40), [1e-6, 60.0, 1e-5]]))
-    t = np.concatenate([t, t[-1] + np.cumsum(rng.uniform(0.5, 1.5, 20))])
-    knots = default_knots(t)
-    steps = np.diff(knots)
-    median = np.median(np.diff(t))
-    assert steps.min() >= MIN_KNOT_STEP * median * (1 - 1e-12)
-    assert steps.max() <= MAX_KNOT_STEP * median * (1 + 1e-12)
-    assert np.max(steps[1:] / steps[:-1]) < MAX_STEP_RATIO
-    assert knots[0] == t[0] and knots[-1] == t[-1]
-    # regular times: exactly the data times; samples 1601 up to 200 segments, then 8 per segment
+    t = clustered_times(rng)
+    steps = np.diff(t)
+    ratio = np.maximum(steps[1:] / steps[:-1], steps[:-1] / steps[1:])
+    assert np.max(ratio) == pytest.approx(1e5, rel=1e-6)
+    assert steps.min() > 4 * r_tie_tolerance(t)  # distinct times, not ties
+    # no dropped knots, no split gaps: the times themselves, exactly
+    np.testing.assert_array_equal(default_knots(t), t)
     np.testing.assert_array_equal(default_knots(np.arange(30.0)), np.arange(30.0))
-    assert default_samples(np.arange(201.0), 3) == 1601
-    assert default_samples(np.arange(501.0), 3) == 4001
+    assert [default_segments(m) for m in (1, 2, 3, 64, 5001)] == [1, 1, 2, 63, 5000]
     data = S2.random_point(rng, len(t))
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # no ill-conditioning warning with the default knots
+        warnings.simplefilter("error")  # uneven knots no longer warn (no step-ratio warning)
         problem = FittingProblem(S2, data, t)
-    np.testing.assert_array_equal(problem.knots, knots)
+    np.testing.assert_array_equal(problem.knots, t)
+    assert problem.layout.n_segments == default_segments(len(t)) == len(t) - 1
+    # the default discretisation: K - 1 = 2 Gauss stencils in every segment, however short
+    assert problem.samples is None and problem.panels == 1
+    rule = problem.rule
+    assert problem.n_acceleration == len(rule.times) == 3 * rule.count
+    per_segment = np.bincount(problem._segment[rule.centre], minlength=len(t) - 1)
+    np.testing.assert_array_equal(per_segment, 2)
+    left, right = problem._segment[rule.left], problem._segment[rule.right]
+    np.testing.assert_array_equal(left, right)  # each stencil inside its own segment
+    # ties (equal times, here in and next to the cluster): merged, and the knots are the
+    # distinct times, the clustered ones included
+    tied = np.sort(np.concatenate([t, t[[3, 3, 9, 10, 11]]]))
+    data = S2.random_point(rng, len(tied))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        merged = FittingProblem(S2, data, tied)
+    np.testing.assert_array_equal(merged.knots, t)
+    np.testing.assert_array_equal(merged.t, t)
+    assert len(merged.input_t) == len(t) + 5
+
+
+@pytest.mark.parametrize(
+    ("name", "short"),
+    [("R3", 2e-4), ("S2", 2e-3)],
+    ids=["R3-ratio1e5", "S2-ratio1e4"],
+)
+def test_fit_at_clustered_times_converges(name, short):
+    """A segment far shorter than its neighbours (gaps of 20, knots at every time): the
+    flat preconditioner absorbs the C¹ map's extrapolation, and the fit converges near
+    the data."""
+    rng = np.random.default_rng(6)
+    manifold = Euclidean(3) if name == "R3" else S2
+    t = np.concatenate([np.arange(10.0), [29.0, 29.0 + short], 49.0 + short + np.arange(10.0)])
+    assert short > 4 * r_tie_tolerance(t)
+    s = t / 60.0
+    x = casteljau.lonlat_to_sphere(150 - 30 * s + 5 * np.sin(5 * s), 10 + 20 * s)
+    x = S2.exp(x, S2.to_tangent(x, 1e-3 * rng.standard_normal(x.shape)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = fit(manifold, x, t, lam=10.0)
+    assert result.converged, result.reason
+    assert result.curve.n_segments == len(t) - 1
+    assert np.max(manifold.dist(result.curve(t), x)) < 1e-2
 
 
 def test_repeated_times_are_merged_into_the_weighted_mean():
@@ -152,9 +195,9 @@ def test_interpolation_with_repeated_times_raises_naming_t():
 def test_polar_wander_converges_quickly_by_default():
     t, x = polar_wander()
     assert len(np.unique(t)) < len(t)
-    fit(S2, x, t)  # compile / warm up
+    fit(S2, x, t, lam=10.0)  # compile / warm up
     start = time.perf_counter()
-    result = fit(S2, x, t)
+    result = fit(S2, x, t, lam=10.0)  # default knots and discretisation; λ as the bound below
     seconds = time.perf_counter() - start
     print(f"polar wander: {seconds:.3f} s, {result.iterations} iterations")
     assert result.converged

@@ -235,3 +235,23 @@ def test_bad_lam_choice():
             casteljau.lam_search.select_lam(
                 casteljau.FittingProblem(M, data, lam=np.inf), None, "gcv"
             )
+
+
+def test_a_very_short_segment_does_not_move_the_search_range():
+    """Two fixes 1e-5 apart among unit steps: the problem's own scale λ₀ must not follow the
+    short segment's h⁻³ weights, or the bracket misses the minimum (it chose its edge)."""
+    rng = np.random.default_rng(1)
+    t = np.concatenate([np.arange(20.0), 19 + np.array([1e-5, 2e-5]), 20 + np.arange(20.0)])
+    y = np.stack([np.sin(t / 10), np.cos(3 * t / 50)], -1) + 1e-2 * rng.standard_normal((42, 2))
+    result = casteljau.fit(Euclidean(2), y, t)
+    low, high = result.lam_search.bounds
+    assert low * 1e3 < result.lam < high * 1e-3
+    # the exact GCV over scipy's splines on a fine grid of λ: its best score is ours
+    times, first = np.unique(t, return_index=True)
+    best = np.inf
+    for lam_scipy in np.logspace(0, 2, 21):
+        fitted = [make_smoothing_spline(times, y[first, k], lam=lam_scipy)(t) for k in range(2)]
+        rss = np.sum((y - np.stack(fitted, -1)) ** 2)
+        trace = scipy_hat_trace(times, lam_scipy)
+        best = min(best, rss / len(t) / (1 - trace / len(t)) ** 2)
+    assert result.lam_search.score <= best * (1 + 1e-9)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.special import comb
@@ -10,8 +12,35 @@ from casteljau import Euclidean, FittingProblem, Grassmann, Sphere, fit
 from casteljau.preconditioner import FlatPreconditioner, uses_projection
 
 
-def dense_flat_hessian(problem: FittingProblem) -> np.ndarray:
-    """The flat Hessian the slow way: the layout applied to every unit vector, dense."""
+def reference_stencils(problem: FittingProblem) -> tuple[np.ndarray, ...]:
+    """The stencils of the discrete acceleration from their definition
+    (:mod:`casteljau.discretisation`), not from ``problem.rule``: times ``(left, centre,
+    right)`` relative to the origin and weights ω.
+
+    Paper's grid (``samples=N``): N equispaced times, the consecutive triples, ω = 1/Δs³.
+    Default: in each of the ``panels`` equal panels (length ℓ) of every segment, the
+    ``max(K - 1, 1)`` Gauss–Legendre nodes ``s = a + ℓx_k`` (x_k on [0, 1], weights c_k
+    summing to 1), each with the half-width δ = ℓx_1/2 and ω = ℓc_k/δ⁴.
+    """
+    knots = problem.layout.knots
+    if problem.samples is not None:
+        s = np.linspace(knots[0], knots[-1], problem.samples)
+        step = (knots[-1] - knots[0]) / (problem.samples - 1)
+        return s[:-2], s[1:-1], s[2:], np.full(len(s) - 2, step**-3.0)
+    nodes, weights = np.polynomial.legendre.leggauss(max(problem.degree - 1, 1))
+    nodes, weights = (nodes + 1) / 2, weights / 2
+    fraction = np.arange(problem.panels + 1) / problem.panels
+    ends = knots[:-1, None] + np.diff(knots)[:, None] * fraction  # panel ends, per segment
+    start, length = ends[:, :-1].reshape(-1, 1), np.diff(ends, axis=1).reshape(-1, 1)
+    centre = start + length * nodes
+    delta = 0.5 * length * nodes[0] * np.ones_like(centre)
+    weight = length * weights / delta**4
+    return (centre - delta).ravel(), centre.ravel(), (centre + delta).ravel(), weight.ravel()
+
+
+def dense_evaluation(problem: FittingProblem, times: np.ndarray) -> np.ndarray:
+    """The flat curve at ``times`` (relative) as a dense ``(len(times), n_free)`` matrix:
+    the layout applied to every unit vector, located and evaluated here (Bernstein)."""
     layout, K = problem.layout, problem.degree
     unit = np.eye(layout.n_free)[:, :, None]
     zeros = np.zeros((layout.n_segments + 1, 1)) if problem.interpolation else None
@@ -20,23 +49,43 @@ def dense_flat_hessian(problem: FittingProblem) -> np.ndarray:
         [layout.control_points(line, unit[k], zeros)[..., 0] for k in range(layout.n_free)],
         axis=-1,
     )
+    knots = layout.knots
+    segment = np.clip(np.searchsorted(knots, times, side="right") - 1, 0, len(knots) - 2)
+    u = ((times - knots[segment]) / np.diff(knots)[segment])[:, None]
     j = np.arange(K + 1)
-    u = problem._u[:, None]
     bernstein = comb(K, j) * u**j * (1.0 - u) ** (K - j)
-    evaluation = np.einsum("sj,sjk->sk", bernstein, control[problem._segment])
-    samples = evaluation[: problem.samples]
-    second = 0.5 * (samples[:-2] + samples[2:]) - samples[1:-1]
-    hessian = 2.0 * second.T @ second / problem.sample_step**3
+    return np.einsum("sj,sjk->sk", bernstein, control[segment])
+
+
+def dense_flat_hessian(problem: FittingProblem) -> np.ndarray:
+    """The flat Hessian the slow way: H = 2 Σ_j ω_j r_j r_jᵀ + λ E_dᵀ W E_d, dense, with
+    r_j = ½B(left_j) − B(centre_j) + ½B(right_j) over the stencils of the rule."""
+    left, centre, right, weight = reference_stencils(problem)
+    rows = (
+        0.5 * dense_evaluation(problem, left)
+        - dense_evaluation(problem, centre)
+        + 0.5 * dense_evaluation(problem, right)
+    )
+    hessian = 2.0 * rows.T @ (weight[:, None] * rows)
     if not problem.interpolation:
-        at_data = evaluation[problem.samples :]
+        at_data = dense_evaluation(problem, problem._t)
         hessian += problem.lam * at_data.T @ (problem.weights[:, None] * at_data)
     return hessian
 
 
+def definite(problem: FittingProblem) -> bool:
+    """Whether the flat Hessian is positive definite: interpolation, or λ > 0 with two
+    distinct weighted data times (the straight lines, invisible to A, are then fixed)."""
+    if problem.interpolation:
+        return True
+    return problem.lam > 0 and len(np.unique(problem._t[problem.weights > 0])) >= 2
+
+
 def dense_preconditioner(problem: FittingProblem, x: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """(Pg)_j = Σ_k (H + ρI)⁻¹_jk T_{k→j} g_k over all pairs (quadratic cost)."""
+    """(Pg)_j = Σ_k (H + ρI)⁻¹_jk T_{k→j} g_k over all pairs (quadratic cost); no ridge
+    (ρ = 0) where H is positive definite, as the library's."""
     hessian = dense_flat_hessian(problem)
-    ridge = 1e-10 * np.trace(hessian) / len(hessian)
+    ridge = 0.0 if definite(problem) else 1e-10 * np.trace(hessian) / len(hessian)
     inverse = np.linalg.inv(hessian + ridge * np.eye(len(hessian)))
     k, M = len(x), problem.base
     pairs = (k, k, *x.shape[1:])
@@ -48,7 +97,10 @@ def dense_preconditioner(problem: FittingProblem, x: np.ndarray, g: np.ndarray) 
     return np.sum(inverse.reshape(k, k, *(1,) * M.ndim) * moved, axis=1)
 
 
-def uneven_problem(manifold, degree, interpolation, n=5, seed=0, data=None):
+def uneven_problem(manifold, degree, interpolation, n=5, seed=0, data=None, rule="grid"):
+    """Uneven knots; data on them (interpolation) or between them (λ = 3, weights).
+    ``rule``: ``"grid"`` the paper's 3Kn + 1 samples, ``"gauss"`` the default per-segment
+    rule, ``"gauss2"`` with 2 panels per segment."""
     rng = np.random.default_rng(seed)
     knots = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 2.0, n))])
     if interpolation:
@@ -60,28 +112,63 @@ def uneven_problem(manifold, degree, interpolation, n=5, seed=0, data=None):
     if data is None:
         data = manifold.random_point(rng, len(t))
     weights = None if interpolation else rng.uniform(0.5, 2.0, len(t))
-    samples = 3 * degree * n + 1
+    samples = 3 * degree * n + 1 if rule == "grid" else None
+    panels = {"grid": None, "gauss": None, "gauss2": 2}[rule]
     return FittingProblem(
-        manifold, data, t, lam=lam, degree=degree, samples=samples, knots=knots, weights=weights
+        manifold,
+        data,
+        t,
+        lam=lam,
+        degree=degree,
+        samples=samples,
+        knots=knots,
+        weights=weights,
+        panels=panels,
     )
 
 
 CASES = [(K, interp, n) for K in (2, 3, 4, 5) for interp in (False, True) for n in (1, 2, 6)]
+RULES = ["grid", "gauss", "gauss2"]
 
 
+@pytest.mark.parametrize("rule", RULES)
+def test_reference_stencils_are_the_problems(rule):
+    """The reference stencils are those of the problem's rule, and for the per-segment
+    rule every stencil lies inside one segment."""
+    for degree in (2, 3, 5):
+        problem = uneven_problem(Euclidean(3), degree, False, n=4, rule=rule)
+        left, centre, right, weight = reference_stencils(problem)
+        rule_ = problem.rule
+        times = rule_.times
+        # the grid's stencils share their samples; the default rule's have their own three
+        evaluations = len(weight) + 2 if rule == "grid" else 3 * len(weight)
+        assert problem.n_acceleration == len(times) == evaluations
+        for where, expected in ((rule_.left, left), (rule_.centre, centre), (rule_.right, right)):
+            np.testing.assert_allclose(times[where], expected, rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(rule_.weight, weight, rtol=1e-12)
+        if rule != "grid":
+            knots = problem.layout.knots
+            segment = np.searchsorted(knots, centre) - 1
+            assert np.all(knots[segment] < left) and np.all(right < knots[segment + 1])
+            per_segment = max(degree - 1, 1) * (problem.panels or 1)
+            assert len(weight) == per_segment * problem.layout.n_segments
+
+
+@pytest.mark.parametrize("rule", RULES)
 @pytest.mark.parametrize(("degree", "interpolation", "n"), CASES)
-def test_banded_hessian_is_the_dense_one(degree, interpolation, n):
-    problem = uneven_problem(Euclidean(3), degree, interpolation, n)
+def test_banded_hessian_is_the_dense_one(degree, interpolation, n, rule):
+    problem = uneven_problem(Euclidean(3), degree, interpolation, n, rule=rule)
     reference = dense_flat_hessian(problem)
     hessian = problem.flat_hessian @ np.eye(problem.layout.n_free)
     hessian = hessian.toarray() if hasattr(hessian, "toarray") else np.asarray(hessian)
     np.testing.assert_allclose(hessian, reference, rtol=0, atol=1e-12 * np.max(np.abs(reference)))
 
 
+@pytest.mark.parametrize("rule", RULES)
 @pytest.mark.parametrize(("degree", "interpolation", "n"), CASES)
-def test_preconditioner_is_the_dense_one_with_projection(degree, interpolation, n):
+def test_preconditioner_is_the_dense_one_with_projection(degree, interpolation, n, rule):
     S2 = Sphere(2)
-    problem = uneven_problem(S2, degree, interpolation, n, seed=1)
+    problem = uneven_problem(S2, degree, interpolation, n, seed=1, rule=rule)
     x = problem.initial_point()
     g = problem.gradient(x)
     reference = dense_preconditioner(problem, x, g)
@@ -89,10 +176,11 @@ def test_preconditioner_is_the_dense_one_with_projection(degree, interpolation, 
     np.testing.assert_allclose(problem.preconditioner(x, g), reference, rtol=0, atol=1e-7 * scale)
 
 
+@pytest.mark.parametrize("rule", RULES)
 @pytest.mark.parametrize("degree", [2, 3, 4])
 @pytest.mark.parametrize("interpolation", [False, True])
-def test_one_preconditioned_step_solves_the_euclidean_problem(degree, interpolation):
-    problem = uneven_problem(Euclidean(3), degree, interpolation, n=8, seed=2)
+def test_one_preconditioned_step_solves_the_euclidean_problem(degree, interpolation, rule):
+    problem = uneven_problem(Euclidean(3), degree, interpolation, n=8, seed=2, rule=rule)
     x = problem.initial_point()
     step = x - problem.preconditioner(x, problem.gradient(x))
     g0, g1 = problem.gradient(x), problem.gradient(step)
@@ -107,13 +195,14 @@ def scrambled_subspace(n_points, rng, n=7, k=3):
     return gr, plane @ rotations
 
 
+@pytest.mark.parametrize("rule", ["grid", "gauss"])
 @pytest.mark.parametrize("degree", [2, 3])
-def test_chain_of_neighbour_transports_is_exact_on_one_subspace(degree):
+def test_chain_of_neighbour_transports_is_exact_on_one_subspace(degree, rule):
     """With every point on one subspace, the alignments compose exactly (Q_kj = R_kᵀ R_j),
     so the neighbour chain must reproduce the sum over all pairs."""
     rng = np.random.default_rng(3)
     gr, data = scrambled_subspace(3 * 5 + 2, rng)  # the data count of uneven_problem
-    problem = uneven_problem(gr, degree, False, n=5, seed=3, data=data)
+    problem = uneven_problem(gr, degree, False, n=5, seed=3, data=data, rule=rule)
     x = problem.initial_point()
     assert not uses_projection(gr)
     g = gr.random_tangent(x, rng)
@@ -154,12 +243,14 @@ def test_application_is_linear_in_the_segments():
     assert large < 20 * (2 * 200 + 2)  # a few per free point
 
 
-def test_factor_memory_and_bandwidth_do_not_grow_with_the_segments():
+@pytest.mark.parametrize("grid", [True, False], ids=["grid", "gauss"])
+def test_factor_memory_and_bandwidth_do_not_grow_with_the_segments(grid):
     sizes = {}
     for segments in (100, 1000):
         t = np.linspace(0.0, 1.0, 4 * segments + 1)
         data = np.stack([np.sin(5 * t), np.cos(3 * t), t], axis=-1)
-        problem = FittingProblem(Euclidean(3), data, t, segments=segments, samples=len(t))
+        samples = len(t) if grid else None
+        problem = FittingProblem(Euclidean(3), data, t, segments=segments, samples=samples)
         flat = problem._flat
         assert isinstance(flat, FlatPreconditioner)
         sizes[segments] = (flat.bandwidth, flat.nbytes, problem.layout.n_free)
@@ -167,13 +258,14 @@ def test_factor_memory_and_bandwidth_do_not_grow_with_the_segments():
     assert sizes[1000][1] < 11 * sizes[100][1]
 
 
-def test_fit_on_euclidean_knots_at_the_data_is_one_step():
+@pytest.mark.parametrize("samples", [4 * 299 + 1, None], ids=["grid", "gauss"])
+def test_fit_on_euclidean_knots_at_the_data_is_one_step(samples):
     rng = np.random.default_rng(5)
     t = np.cumsum(rng.uniform(0.5, 1.5, 300))
     data = np.stack([np.sin(t / 20), np.cos(t / 30), t / 100], -1) + 0.01 * rng.standard_normal(
         (300, 3)
     )
-    result = fit(Euclidean(3), data, t, lam=10.0, knots=t, samples=4 * 299 + 1)
+    result = fit(Euclidean(3), data, t, lam=10.0, knots=t, samples=samples)
     assert result.converged, result.reason
     assert result.iterations <= 2
 
@@ -232,30 +324,39 @@ def _uneven_geodesic_data(manifold, seed, signs=False):
     return data, t
 
 
+@pytest.mark.parametrize("samples", [201, None], ids=["grid", "gauss"])
 @pytest.mark.parametrize(("name", "most"), [("grassmann", 12), ("hyperbolic", 10)])
-def test_chain_preconditioner_keeps_lbfgs_fast_on_uneven_knots(name, most):
+def test_chain_preconditioner_keeps_lbfgs_fast_on_uneven_knots(name, most, samples):
     """Uneven data-time knots, where the flat Hessian is ill-conditioned: the neighbour
     chain must do what the sum over all pairs did (8 and 7 L-BFGS iterations)."""
     from casteljau import Hyperbolic
 
     manifold = Grassmann(12, 3) if name == "grassmann" else Hyperbolic(2)
     data, t = _uneven_geodesic_data(manifold, 4, signs=name == "grassmann")
-    result = fit(manifold, data, t, lam=200.0, samples=201)
+    result = fit(manifold, data, t, lam=200.0, samples=samples)
     assert result.converged, result.reason
     assert result.iterations <= most
 
 
+@pytest.mark.parametrize("grid", [True, False], ids=["grid", "gauss"])
 @pytest.mark.parametrize("degree", [2, 3, 4])
 @pytest.mark.parametrize("lam", [0.0, 5.0, np.inf])
-def test_banded_hessian_with_segments_shorter_than_the_sample_step(degree, lam):
-    """A segment without samples: second-difference stencils then span several segments."""
+def test_banded_hessian_with_segments_shorter_than_the_sample_step(degree, lam, grid):
+    """Segments 1000 times shorter than their neighbours.  On the paper's grid some hold
+    no sample, and second-difference stencils then span several segments; the default rule
+    puts its own stencils inside each of them.  Neither warns any more."""
     knots = np.array([0.0, 1.0, 1.001, 1.002, 2.0, 3.5])
     t = knots if np.isinf(lam) else np.array([0.0, 0.5, 1.0005, 1.5, 2.2, 3.0, 3.5])
     data = np.random.default_rng(8).standard_normal((len(t), 2))
-    samples = degree * 5 + 1
-    with pytest.warns(RuntimeWarning, match="differ in length"):
+    samples = degree * 5 + 1 if grid else None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the step-ratio warning is gone
         problem = FittingProblem(
             Euclidean(2), data, t, lam=lam, degree=degree, samples=samples, knots=knots
+        )
+    if grid:  # some stencil reaches over a whole short segment
+        assert np.any(
+            problem._segment[problem.rule.right] - problem._segment[problem.rule.left] > 1
         )
     reference = dense_flat_hessian(problem)
     hessian = problem.flat_hessian @ np.eye(problem.layout.n_free)

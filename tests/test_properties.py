@@ -14,6 +14,7 @@ import pytest
 from properties_battery import (
     DEGREES,
     ENTRIES,
+    EPS,
     ISOMETRY_GRADIENT_TOLERANCE,
     LARGE_SAMPLES,
     MANIFOLDS,
@@ -26,10 +27,12 @@ from properties_battery import (
     TimeChangeProblem,
     build_problem,
     case_rng,
+    cost_rounding,
     draw_admissible,
     dyadic_times,
     gradient_check,
     isometry_check,
+    measured_rounding,
     off_tangent,
     random_isometry,
     run_gradient_case,
@@ -138,8 +141,9 @@ def test_time_change_sweep(entry, degree, change):
 # -- the checks themselves can fail -------------------------------------------------------
 
 
-def _unit_problem(entry, seed: int = 0, degree: int = 3, samples: int = 201):
-    """A problem at unit times with moderate steps, and a perturbed initial point."""
+def _unit_problem(entry, seed: int = 0, degree: int = 3, samples: int | None = 201):
+    """A problem at unit times with moderate steps, and a perturbed initial point
+    (``samples=None``: the default discretisation)."""
     rng = case_rng("meta", entry, seed)
     spec = Spec(5, degree, 10.0, samples, 1.0, 0.0, True, None, (0.1, 0.4 * entry.max_step))
     problem = build_problem(entry, spec, rng)
@@ -197,6 +201,26 @@ def test_isometry_check_catches_a_non_isometry():
     problem, x, _ = _unit_problem(ENTRIES["R3"])
     check = isometry_check(problem, x, Isometry(lambda p: 1.1 * p, lambda v: 1.1 * v, "dilation"))
     assert check.failed and check.cost_error > 0.1
+
+
+@pytest.mark.parametrize("samples", [201, None], ids=["grid", "gauss"])
+@pytest.mark.parametrize("name", ["R3", "S2", "SO3"])
+def test_cost_rounding_accounts_for_the_measured_noise(name, samples):
+    """The expected rounding of F (A = Σ ω_j r_j², each residual off by εX, in quadrature)
+    is no less than a tenth of the measured noise on these well-conditioned problems (or
+    they would count as ill-conditioned), and on the paper's grid it is the former
+    2εX/‖r‖ · A/F with ‖r‖² = AΔs³."""
+    problem, x, _ = _unit_problem(ENTRIES[name], samples=samples)
+    assert problem.samples == samples
+    expected = cost_rounding(problem, x)
+    assert 0.0 < expected < 1e-11
+    assert not measured_rounding(problem, x)[2]
+    if samples is not None:
+        acc, data_term = problem.parts(x)
+        step = np.ptp(problem.knots) / (samples - 1)
+        size = 1.0 + np.max(np.abs(problem.control_points(x)))
+        former = 2 * EPS * size / np.sqrt(acc * step**3) * acc / (acc + data_term)
+        assert expected == pytest.approx(former, rel=1e-9)
 
 
 def test_time_change_check_catches_a_wrong_lambda():

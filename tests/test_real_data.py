@@ -10,7 +10,7 @@ from scipy.interpolate import make_smoothing_spline
 from scipy.special import comb
 
 from casteljau import Euclidean, FittingProblem, Rotations, Sphere, fit
-from casteljau.objective import MAX_KNOTS_AT_DATA, default_segments
+from casteljau.knots import default_segments
 
 CORE = [
     pytest.param(Euclidean(3), id="R3"),
@@ -62,15 +62,22 @@ def smoothing_spline(t, data, lam, weights):
     return lambda s: np.stack([c(s) for c in cols], axis=-1)
 
 
-def test_non_uniform_knots_weighted_is_the_smoothing_spline():
+@pytest.mark.parametrize(
+    ("samples", "atol"),
+    [(2001, 1e-4), (None, 1e-8)],
+    ids=["grid", "gauss"],
+)
+def test_non_uniform_knots_weighted_is_the_smoothing_spline(samples, atol):
+    """The paper's grid approximates the smoothing spline (to 1e-4 at 2001 samples); the
+    default per-segment rule is exact for cubics on ℝⁿ, so the fit is the spline itself."""
     rng = np.random.default_rng(5)
     t = np.cumsum(rng.uniform(0.3, 1.5, 8))
     data = np.cumsum(rng.standard_normal((8, 2)), axis=0)
     weights = rng.uniform(0.5, 2.0, 8)
-    result = fit(Euclidean(2), data, t, lam=4.0, samples=2001, weights=weights)
+    result = fit(Euclidean(2), data, t, lam=4.0, samples=samples, weights=weights)
     s = np.linspace(t[0], t[-1], 2001)
     np.testing.assert_allclose(
-        result.curve(s), smoothing_spline(t, data, 4.0, weights)(s), atol=1e-4
+        result.curve(s), smoothing_spline(t, data, 4.0, weights)(s), atol=atol
     )
 
 
@@ -78,13 +85,18 @@ def bernstein_matrix(degree, u):
     return np.array([comb(degree, j) * u**j * (1 - u) ** (degree - j) for j in range(degree + 1)]).T
 
 
+@pytest.mark.parametrize("samples", [801, None], ids=["grid", "gauss"])
 @pytest.mark.parametrize("degree", [2, 3, 4])
-def test_off_knot_euclidean_fit_is_the_least_squares_solution(degree):
-    """On ℝⁿ, F is quadratic in the free points: solve its normal equations with NumPy."""
+def test_off_knot_euclidean_fit_is_the_least_squares_solution(degree, samples):
+    """On ℝⁿ, F is quadratic in the free points: solve its normal equations with NumPy.
+
+    A = Σ_j ω_j ‖½B(l_j) + ½B(r_j) − B(c_j)‖² over the stencils of the rule: on the paper's
+    grid the consecutive samples with ω = 1/Δs³, by default the problem's Gauss stencils
+    (their times and weights from ``problem.rule``)."""
     rng = np.random.default_rng(degree)
     t = np.sort(rng.uniform(0, 5, 40))
     data = np.stack([np.sin(t), np.cos(1.3 * t)], axis=1) + 0.05 * rng.standard_normal((40, 2))
-    lam, samples, weights = 2.0, 801, rng.uniform(0.5, 1.5, 40)
+    lam, weights = 2.0, rng.uniform(0.5, 1.5, 40)
     problem = FittingProblem(
         Euclidean(2), data, t, lam=lam, degree=degree, samples=samples, segments=4, weights=weights
     )
@@ -99,13 +111,20 @@ def test_off_knot_euclidean_fit_is_the_least_squares_solution(degree):
         u = (times - knots[seg]) / np.diff(knots)[seg]
         return np.einsum("sj,sjk->sk", bernstein_matrix(degree, u), control_of[seg])
 
-    s = np.linspace(knots[0], knots[-1], samples)
-    step = s[1] - s[0]
-    E_s = evaluation(s)
-    second = 0.5 * (E_s[:-2] + E_s[2:]) - E_s[1:-1]  # mid(B_(j-1), B_(j+1)) - B_j
+    if samples is not None:
+        s = np.linspace(knots[0], knots[-1], samples)
+        left, centre, right = s[:-2], s[1:-1], s[2:]
+        omega = np.full(samples - 2, 1.0 / (s[1] - s[0]) ** 3)
+    else:
+        rule = problem.rule
+        times = problem.origin + rule.times
+        left, centre, right = times[rule.left], times[rule.centre], times[rule.right]
+        omega = rule.weight
+    # mid(B(l_j), B(r_j)) - B(c_j)
+    second = 0.5 * (evaluation(left) + evaluation(right)) - evaluation(centre)
     E_d = evaluation(t)
-    # minimise ‖second x‖²/Δs³ + λ/2 Σ w ‖E_d x - d‖²  (separately per coordinate)
-    rows = np.vstack([second / step**1.5, np.sqrt(lam / 2 * weights)[:, None] * E_d])
+    # minimise Σ ω_j ‖second_j x‖² + λ/2 Σ w ‖E_d x - d‖²  (separately per coordinate)
+    rows = np.vstack([np.sqrt(omega)[:, None] * second, np.sqrt(lam / 2 * weights)[:, None] * E_d])
     rhs = np.vstack([np.zeros((len(second), 2)), np.sqrt(lam / 2 * weights)[:, None] * data])
     x_direct = np.linalg.lstsq(rows, rhs, rcond=None)[0]
     result = fit(
@@ -142,18 +161,23 @@ def test_default_knots_rule_and_interpolation_needs_knots():
     few = Sphere(2).random_point(rng, 50)
     problem = FittingProblem(Sphere(2), few, samples=1601)
     np.testing.assert_array_equal(problem.knots, np.arange(50))
+    assert problem.samples == 1601 and problem.panels is None  # the paper's grid, as asked
     # past the old 50-point threshold: still a knot at every (evenly spread) data time
     t = np.arange(300.0) + rng.uniform(-0.2, 0.2, 300)
     many = FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t)
-    np.testing.assert_allclose(many.knots, t, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(many.knots, t)
     assert many.layout.n_segments == default_segments(300) == 299
-    assert many.samples == 8 * 299 + 1  # 8 samples per segment beyond 200 segments
-    # beyond MAX_KNOTS_AT_DATA segments: that many, at quantiles of the data times
-    m = MAX_KNOTS_AT_DATA + 51
-    t = np.sort(rng.uniform(0, 1, m))
+    # the default discretisation: Gauss stencils in every segment, no sample grid
+    assert many.samples is None and many.panels == 1
+    assert many.rule.count == 2 * 299 and many.n_acceleration == 6 * 299
+    # past the old cap of 1000 segments: still every distinct time (uneven, none closer
+    # than R's tie tolerance 1e-6 · IQR)
+    m = 1051
+    t = (np.arange(m) + rng.uniform(-0.3, 0.3, m)) / m
+    assert np.diff(t).min() > 100 * 1e-6 * np.subtract(*np.percentile(t, [75, 25]))
     most = FittingProblem(Euclidean(1), rng.standard_normal((m, 1)), t)
-    assert most.layout.n_segments >= MAX_KNOTS_AT_DATA // 2
-    assert most.knots[0] == t[0] and most.knots[-1] == t[-1]
+    np.testing.assert_array_equal(most.knots, t)
+    assert most.layout.n_segments == default_segments(m) == m - 1
     # interpolation by default passes through every point
     t = np.arange(300.0) + rng.uniform(-0.2, 0.2, 300)
     exact = FittingProblem(Euclidean(1), rng.standard_normal((300, 1)), t, lam=np.inf)
@@ -179,7 +203,8 @@ def test_many_short_segments_stay_on_the_manifold_and_converge(degree):
     assert np.max(np.abs(norms - 1)) < 1e-12
 
 
-def test_uneven_knots_on_the_grassmannian_converge_fast():
+@pytest.mark.parametrize("samples", [201, None], ids=["grid", "gauss"])
+def test_uneven_knots_on_the_grassmannian_converge_fast(samples):
     """Data-time knots with gaps 0.03–0.27 and bases with arbitrary column signs: the
     preconditioner must align representatives (vector transport), or L-BFGS needs
     hundreds of iterations."""
@@ -194,13 +219,14 @@ def test_uneven_knots_on_the_grassmannian_converge_fast():
     path = gr.exp(np.broadcast_to(base, (len(t), 12, 3)), t[:, None, None] * v)
     signs = rng.choice([-1.0, 1.0], (len(t), 1, 3))  # the same subspaces, other bases
     data = gr.exp(path, 0.05 * gr.random_tangent(path, rng)) * signs
-    result = fit(gr, data, t, lam=200.0, samples=201)
+    result = fit(gr, data, t, lam=200.0, samples=samples)
     assert result.converged, result.reason
     assert result.iterations < 40, result.iterations
 
 
+@pytest.mark.parametrize("samples", [401, None], ids=["grid", "gauss"])
 @pytest.mark.parametrize("name", ["SPD3", "H2", "SO4", "SE3"])
-def test_uneven_knots_converge_quietly_on_non_compact_and_matrix_manifolds(name):
+def test_uneven_knots_converge_quietly_on_non_compact_and_matrix_manifolds(name, samples):
     """Preconditioned L-BFGS on uneven data-time knots: converged, few iterations, and no
     overflow warning from trial points far out (they count as infinitely expensive)."""
     import warnings
@@ -224,7 +250,7 @@ def test_uneven_knots_converge_quietly_on_non_compact_and_matrix_manifolds(name)
     data = manifold.exp(path, 0.05 * manifold.random_tangent(path, rng))
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
-        result = fit(manifold, data, t, lam=100.0, samples=401)
+        result = fit(manifold, data, t, lam=100.0, samples=samples)
     assert result.converged, result.reason
     assert result.iterations < 60
     assert np.isfinite(result.cost) and result.cost > 0
@@ -243,19 +269,26 @@ def test_overflow_is_an_error_not_a_value():
         problem.cost(x)
 
 
-def test_very_uneven_knots_warn():
+@pytest.mark.parametrize("samples", [100, None], ids=["grid", "gauss"])
+def test_very_uneven_knots_are_quiet_and_kept(samples):
+    """Adjacent segments 100 times apart in length no longer warn (the step-ratio warning
+    is gone: the flat preconditioner absorbs the ill-conditioning), and the default knots
+    keep the time 0.01 after the first (no knot is dropped)."""
     data = Sphere(2).random_point(np.random.default_rng(0), 4)
     t = [0.0, 0.01, 1.0, 2.0]
-    with pytest.warns(RuntimeWarning, match="ill-conditioned"):
-        FittingProblem(Sphere(2), data, t, knots=t, lam=1.0, samples=100)
-    with pytest.warns(RuntimeWarning, match="ill-conditioned"):
-        FittingProblem(Sphere(2), data, t, lam=np.inf, samples=100)  # knots at the data
-    FittingProblem(Sphere(2), data, t=[0.0, 0.1, 1.0, 2.0], lam=1.0, samples=100)  # 10: quiet
-    # the default knots drop the one 0.01 after the first: quiet, data between the knots
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        default = FittingProblem(Sphere(2), data, t, lam=1.0, samples=100)
-    np.testing.assert_array_equal(default.knots, [0.0, 1.0, 2.0])
+        explicit = FittingProblem(Sphere(2), data, t, knots=t, lam=1.0, samples=samples)
+        interpolating = FittingProblem(Sphere(2), data, t, lam=np.inf, samples=samples)
+        default = FittingProblem(Sphere(2), data, t, lam=1.0, samples=samples)
+    for problem in (explicit, interpolating, default):
+        np.testing.assert_array_equal(problem.knots, t)
+    if samples is None:  # (on the grid, Δs = 2/99 > 0.01: the first segment holds no sample)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            result = fit(Sphere(2), data, t, lam=1.0)
+        assert result.converged, result.reason
+        assert result.curve.n_segments == 3
 
 
 # -- real trajectories: typhoon Goni, polar wander, IBTrACS -----------------------------

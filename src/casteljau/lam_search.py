@@ -45,13 +45,17 @@ admissible range -- from where :math:`\operatorname{tr}S` is within 0.05 of 2 (t
 lines the acceleration does not see) to where it is :data:`INTERPOLATION_MARGIN` below its
 upper limit (the number of distinct data times; closer to interpolation the criterion is
 0/0) -- in decades of the problem's own scale
-:math:`\lambda_0 = \overline{\operatorname{diag}H_A}/\overline{\operatorname{diag}H_D}`,
+:math:`\lambda_0 = \operatorname{median}\operatorname{diag}H_A/\operatorname{median}
+\operatorname{diag}H_D` (over their nonzero entries),
 which scales as time⁻³, so that the same λ/λ₀ are tried in any unit of time.  Bounded
-Brent then refines around the best grid value, and the choice is the best λ evaluated:
-never one that scores worse than another λ tried.  Then the problem is solved at that λ
-(one nonlinear fit, from the predicted point), linearised again at the fit, and searched
-again, until the choice moves by less than :data:`LAM_TOLERANCE` decades or after
-:data:`MAX_FITS` fits.  On ℝⁿ that is one fit; on S² and SO(3) typically two or three.
+Brent then refines around every local minimum of the grid that scores within
+:data:`BASIN_MARGIN` of the best, and the choice is the best λ evaluated: never one that
+scores worse than another λ tried (up to the criterion's rounding, :data:`SCORE_TIES`).
+Then the problem is solved at that λ (one nonlinear fit, from the predicted point or the
+current one, whichever costs less), linearised again at the fit, and searched again,
+until a search keeps the last fit's λ (or moves it by less than :data:`LAM_TOLERANCE`
+decades: one more fit there) or after :data:`MAX_FITS` fits.  On ℝⁿ that is one or two
+fits; on S² and SO(3) typically two or three.
 """
 
 from __future__ import annotations
@@ -77,6 +81,9 @@ LAM_CHOICES = ("gcv", "cv")
 #: Values of the criterion per decade of λ on the first pass over the admissible range.
 GRID_PER_DECADE = 2
 
+#: Local minima of the grid within this fraction of the best are all refined.
+BASIN_MARGIN = 0.05
+
 #: Absolute tolerance of the Brent refinement, in decades of λ.
 SEARCH_XATOL = 1e-8
 
@@ -90,7 +97,7 @@ LAM_TOLERANCE = 1e-2
 MAX_FITS = 5
 
 #: Limits of the bracket, in decades around the problem's own scale λ₀.
-BRACKET_DECADES = 14
+BRACKET_DECADES = 20
 
 #: The admissible range ends where tr S is this far below its upper limit.
 INTERPOLATION_MARGIN = 0.5
@@ -170,8 +177,11 @@ class _Criterion:
         self.method = method
         self.influence = Influence(problem.flat_model)
         model = problem.flat_model
+        # medians over the coordinates each term touches, not means: a few very short
+        # segments (weights ∝ h⁻³) must not move it
+        acceleration, data = model.acceleration_band[-1], model.data_band[-1]
         self.scale = float(
-            np.mean(model.acceleration_band[-1]) / max(np.mean(model.data_band[-1]), 1e-300)
+            np.median(acceleration[acceleration > 0]) / max(np.median(data[data > 0]), 1e-300)
         )
         w_in = np.asarray(problem.input_weights, dtype=float)
         self.input_weights = w_in
@@ -310,11 +320,15 @@ def _search(criterion: _Criterion, lo: float, hi: float, current: float | None =
 
     count = max(2, int(np.ceil((hi - lo) * GRID_PER_DECADE)) + 1)
     grid = np.linspace(lo, hi, count)
-    values = [score(float(s)) for s in grid]
-    k = int(np.argmin(values))
+    values = np.array([score(float(s)) for s in grid])
     step = grid[1] - grid[0]
-    around = (float(max(lo, grid[k] - step)), float(min(hi, grid[k] + step)))
-    minimize_scalar(score, bounds=around, method="bounded", options={"xatol": SEARCH_XATOL})
+    # every local minimum of the grid that comes near the best one is refined: two basins
+    # can score alike, and the coarse grid need not rank them right
+    padded = np.concatenate([[np.inf], values, [np.inf]])
+    minima = np.flatnonzero((values <= padded[:-2]) & (values <= padded[2:]))
+    for k in minima[values[minima] <= np.min(values) * (1.0 + BASIN_MARGIN)]:
+        around = (float(max(lo, grid[k] - step)), float(min(hi, grid[k] + step)))
+        minimize_scalar(score, bounds=around, method="bounded", options={"xatol": SEARCH_XATOL})
     best = min(tried, key=lambda entry: entry[1])
     if current is not None:
         score(current)
@@ -365,7 +379,11 @@ def select_lam(
             break
         # the fit at the best λ of this pass; when the pass confirms the last fit's λ (its
         # own linearisation), this last fit starts at its optimum and moves only a little
-        result = solve(problem.with_lam(lam), x_pred, solver, time_axis, options)
+        fit_problem = problem.with_lam(lam)
+        # the flat prediction far from the linearisation point can be poor (a curved
+        # problem, or a gradient that is rounding noise): start from the better point
+        start = x_pred if _cheaper(fit_problem, x_pred, x) else x
+        result = solve(fit_problem, start, solver, time_axis, options)
         fits += 1
         x = result.x
         if confirmed:
@@ -385,3 +403,14 @@ def select_lam(
         folds=None if criterion.folds is None else len(criterion.folds),
     )
     return result
+
+
+def _cheaper(problem: FittingProblem, a: Array, b: Array) -> bool:
+    """Whether ``a`` costs no more than ``b`` (a point where the cost fails costs ∞)."""
+    costs = []
+    for x in (a, b):
+        try:
+            costs.append(problem._cost_unchecked(x))
+        except ValueError:
+            costs.append(np.inf)
+    return bool(costs[0] <= costs[1])

@@ -502,15 +502,16 @@ class FittingProblem:
     def decrement_floor(self) -> float:
         r"""Rounding floor of the Newton decrement :math:`\tfrac12\langle g, Pg\rangle`.
 
-        A rounding error :math:`\delta = \varepsilon\max|d_i|` (one unit of rounding of
-        the points' coordinates) in one second difference or one data residual moves the
+        A rounding error :math:`\delta = 4\varepsilon\max|d_i|` (as in :meth:`cost_noise`:
+        a few units of rounding of the points' coordinates, which every geodesic of the
+        De Casteljau tree adds to) in one second difference or one data residual moves the
         gradient by :math:`2\omega_j\delta` times its row, and the decrement by at most
         about :math:`\omega_j\delta^2` (the flat Hessian holds that row with weight
         :math:`2\omega_j`): summed, :math:`\delta^2(\sum_j\omega_j +
         \tfrac\lambda2\sum_i w_i)`.  Below it the gradient is rounding noise.  Short
         segments have large weights, and so a higher floor.
         """
-        delta = np.finfo(float).eps * self._point_scale
+        delta = 4.0 * np.finfo(float).eps * self._point_scale
         floor = float(np.sum(self.rule.weight))
         if not self.interpolation:
             floor += 0.5 * self.lam * float(np.sum(self.weights))
