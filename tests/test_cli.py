@@ -280,3 +280,17 @@ def test_repeated_times_are_merged_not_skipped(tmp_path, capsys):
     assert "2 fitted, 0 skipped" in capsys.readouterr().err
     fitted = pd.read_csv(out)
     assert fitted.groupby("storm").size().to_dict() == {"A": 9, "B": 9}
+
+
+def test_lam_takes_gcv_cv_or_a_number(tmp_path, capsys):
+    src, out = tracks_csv(tmp_path / "in.csv"), tmp_path / "out.csv"
+    common = ("--lonlat", "lon,lat", "--time", "when", "--id", "storm", "--samples", "5")
+    for lam in ("gcv", "CV", "25"):
+        assert run(src, *common, "--lam", lam, "--out", out) == 0
+        assert len(pd.read_csv(out)) == 10
+    capsys.readouterr()
+    for bad in ("abc", "-1"):
+        with pytest.raises(SystemExit) as exit_info:
+            run(src, *common, "--lam", bad, "--out", out)
+        assert exit_info.value.code == 2
+        assert "--lam" in capsys.readouterr().err
