@@ -80,11 +80,11 @@ def test_gcv_criterion_is_rs_definition(s):
     definition gives there (R's own number differs by its Gram matrix's 0.333)."""
     x, y, w, _ = arrays(s)
     r = s["r"]["gcv"]
-    problem = casteljau.FittingProblem(Euclidean(1), y[:, None], x, lam=r["lam_ours"], weights=w)
     from casteljau.lam_search import _Criterion
 
-    criterion = _Criterion(problem, "gcv", None, 0)
-    criterion.linearise(problem.initial_point())
+    fitted = casteljau.fit(Euclidean(1), y[:, None], x, lam=r["lam_ours"], weights=w)
+    criterion = _Criterion(fitted.problem, "gcv", None, 0)
+    criterion.linearise(fitted.x)  # as the search does: at a fit
     score, trace, _ = criterion(r["lam_ours"])
     assert score == pytest.approx(r["exact_at_lambda"]["gcv"], rel=1e-6)
     assert trace == pytest.approx(r["exact_at_lambda"]["trace"], rel=1e-6)
