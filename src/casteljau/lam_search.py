@@ -55,7 +55,7 @@ Then the problem is solved at that λ (one nonlinear fit, from the predicted poi
 current one, whichever costs less), linearised again at the fit, and searched again,
 until a search keeps the last fit's λ (or moves it by less than :data:`LAM_TOLERANCE`
 decades: one more fit there) or after :data:`MAX_FITS` fits.  On ℝⁿ that is one or two
-fits; on S² and SO(3) typically two or three.
+fits; on S² and SO(3) three to five (the first search, at the default start, is far off).
 """
 
 from __future__ import annotations
