@@ -214,7 +214,16 @@ class _Criterion:
         return self.influence.trace(lam)
 
     def __call__(self, lam: float) -> tuple[float, float, Array]:
-        """``(score, tr S, predicted x)`` at λ."""
+        """``(score, tr S, predicted x)`` at λ; the score is ∞ where the prediction leaves
+        the domain (a Newton step far out on a non-compact manifold)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            try:
+                score, trace, x_lam = self._evaluate(lam)
+            except (ValueError, np.linalg.LinAlgError):
+                return np.inf, np.nan, self.at
+        return (score if np.isfinite(score) else np.inf), trace, x_lam
+
+    def _evaluate(self, lam: float) -> tuple[float, float, Array]:
         p = self.problem
         flat = FlatPreconditioner(p.flat_model, lam)
         leverage = self.influence.leverages(lam, flat.factor)
