@@ -56,6 +56,8 @@ current one, whichever costs less), linearised again at the fit, and searched ag
 until a search keeps the last fit's λ (or moves it by less than :data:`LAM_TOLERANCE`
 decades: one more fit there) or after :data:`MAX_FITS` fits.  On ℝⁿ that is one or two
 fits; on S² and SO(3) three to five (the first search, at the default start, is far off).
+A fit that does not converge where the previous one did ends the search with the previous
+one (its table is then that of the search that left it).
 """
 
 from __future__ import annotations
@@ -392,9 +394,13 @@ def select_lam(
         # the flat prediction far from the linearisation point can be poor (a curved
         # problem, or a gradient that is rounding noise): start from the better point
         start = x_pred if _cheaper(fit_problem, x_pred, x) else x
-        result = solve(fit_problem, start, solver, time_axis, options)
+        attempt = solve(fit_problem, start, solver, time_axis, options)
         fits += 1
-        x = result.x
+        if result is not None and result.converged and not attempt.converged:
+            # the flat model led where the problem itself does not solve (a degree-2 chain
+            # at the cut locus): keep the last fit that converged, with its own search
+            break
+        result, x = attempt, attempt.x
         if confirmed:
             break
     result.lam_search = LamSearch(
