@@ -4,19 +4,22 @@ On ℝⁿ the objective is quadratic in the free control points ``z`` of the C¹
 
 .. math::
 
-    F = \|D E_s L z\|^2/\Delta s^3 + \tfrac\lambda2\|W^{1/2}(E_d L z - d)\|^2,
+    F = \|\Omega^{1/2} D E_s L z\|^2 + \tfrac\lambda2\|W^{1/2}(E_d L z - d)\|^2,
 
 with ``L`` the (linear, in the flat case) C¹ layout, ``E`` the Bernstein evaluation at the
-sample and data times and ``D`` the second difference, so its Hessian is
+acceleration's and the data's times, ``D`` the second differences of the stencils and
+``Ω`` their weights (:mod:`casteljau.discretisation`; ``1/Δs³`` on the paper's grid), so
+its Hessian is
 
-.. math:: H = 2 (D E_s L)^\top D E_s L/\Delta s^3 + \lambda (E_d L)^\top W E_d L,
+.. math:: H = 2 (D E_s L)^\top \Omega\, D E_s L + \lambda (E_d L)^\top W E_d L,
 
 the same for every ambient coordinate.  On a manifold it is the Hessian of the model in
 normal coordinates at vanishing curvature, and :math:`H^{-1}` is a good, cheap
 preconditioner (exact on ℝⁿ: one preconditioned step solves the problem).
 
 Every factor is sparse: a sample or datum touches the ``K + 1`` control points of its
-segment, a second difference three neighbouring samples.  So ``H`` is *banded* whenever
+segment, a stencil three points of one segment (of a few neighbouring ones on the paper's
+grid).  So ``H`` is *banded* whenever
 ``L`` is local: it is summed block by block (one small Gram matrix per segment, carried
 through ``L``), stored as a band and factored once (``scipy.linalg.cholesky_banded``),
 in :math:`O(n + N)` time and memory for ``n`` segments and ``N`` samples, without ever
@@ -33,8 +36,10 @@ average of its neighbours, :math:`p_i = (b^i_1 + r\, b^{i-1}_1)/(1 + r)`, ``r = 
 a local map ``z = M y`` (``M`` banded and invertible), in which the Hessian
 :math:`H_y = M^\top H M` is banded again, and
 :math:`(H + \rho I)^{-1} = M (H_y + \rho M^\top M)^{-1} M^\top`.  (``K = 2`` interpolation
-has one free point.)  A small ridge :math:`\rho` (relative ``1e-10`` of the mean diagonal)
-keeps ``H`` invertible where ``A`` alone is blind to affine motions (λ = 0).
+has one free point.)  ``H`` is factored as it is wherever it is positive definite
+(:class:`FlatModel`, :meth:`FlatModel.definite`); a small ridge :math:`\rho` (relative
+``1e-10`` of the mean diagonal) keeps it invertible where ``A`` alone is blind to affine
+motions (λ = 0).
 
 Across tangent spaces the preconditioner is
 :math:`(Pg)_j = \sum_k (H^{-1})_{jk} T_{k\to j}\, g_k`, with ``T`` the manifold's
