@@ -137,6 +137,12 @@ def test_bad_input_names_the_parameter(kwargs, error, message):
         FittingProblem(**args)
 
 
+@pytest.mark.parametrize("t", [[0, 1e-80, 2e-80, 3e-80], [0, 1e110, 2e110, 3e110]])
+def test_default_discretisation_refuses_segments_beyond_floating_point(t):
+    with pytest.raises(ValueError, match=r"t: a segment of length .* express the times"):
+        FittingProblem(Sphere(2), DATA, t, lam=10.0)
+
+
 def test_scipy_rotations_are_taken_on_so3_and_refused_elsewhere():
     from scipy.spatial.transform import Rotation
 

@@ -155,7 +155,8 @@ class AccelerationRule:
         start = (knots[:-1, None] + h[:, None] * np.arange(panels) / panels).ravel()
         centre = (start[:, None] + length[:, None] * nodes).ravel()
         half = np.repeat(length * delta, q)
-        weight = np.repeat(length, q) * np.tile(node_weights, len(length)) / half**4
+        with np.errstate(over="ignore", divide="ignore"):  # the problem checks them
+            weight = np.repeat(length, q) * np.tile(node_weights, len(length)) / half**4
         times = np.concatenate([centre - half, centre, centre + half])
         count = len(centre)
         return cls(

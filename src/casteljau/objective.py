@@ -212,9 +212,10 @@ class FittingProblem:
                 f"[{origin + shifted_knots[0]:g}, {origin + shifted_knots[-1]:g}]"
             )
         n_segments = len(shifted_knots) - 1
+        times_name = "t" if knots is None else "knots"
         if samples is not None:
             samples = check_samples(samples, degree, n_segments)
-            check_sample_step(shifted_knots[-1], samples, "t" if knots is None else "knots")
+            check_sample_step(shifted_knots[-1], samples, times_name)
         interpolation = np.isinf(lam)
         if interpolation and (
             shifted_t.shape != shifted_knots.shape or np.any(shifted_t != shifted_knots)
@@ -241,6 +242,14 @@ class FittingProblem:
         self.manifold = Power(manifold, self.layout.n_free)
         self._point_scale = max(1.0, float(np.max(np.abs(data))))
         self._last_parts: tuple[Array, float, float] | None = None
+        weight = self.rule.weight
+        if not (np.all(np.isfinite(weight)) and np.all(weight > 0)):
+            short = float(np.min(np.diff(shifted_knots)))
+            raise ValueError(
+                f"{times_name}: a segment of length {short:g} makes the "
+                "acceleration's weights (∝ length⁻³) overflow or vanish in floating point; "
+                "express the times in another unit"
+            )
         self._sites  # noqa: B018 - located now, so that a bad problem fails here
 
     # -- where the curve is evaluated ------------------------------------------------
@@ -324,11 +333,11 @@ class FittingProblem:
         r"""Hessian of :math:`F` in the flat case, ``(n_free, n_free)``, the same per coordinate.
 
         On ℝⁿ, :math:`F` is quadratic in the free points:
-        :math:`F = \|D E_s L x\|^2/\Delta s^3 + \tfrac\lambda2\|W^{1/2}(E_d L x - d)\|^2`,
-        with ``L`` the (linear) C¹ layout, ``E`` the Bernstein evaluation at the sample and
-        data times and ``D`` the second difference; its Hessian is
-        :math:`H = 2 (DE_sL)^\top DE_sL/\Delta s^3 + \lambda (E_dL)^\top W E_dL`.  A sparse
-        banded matrix, or for degree 2 fitting (where the C¹ chain makes it dense) a
+        :math:`F = \|\Omega^{1/2} D E_s L x\|^2 + \tfrac\lambda2\|W^{1/2}(E_d L x - d)\|^2`,
+        with ``L`` the (linear) C¹ layout, ``E`` the Bernstein evaluation at the rule's and
+        the data's times, ``D`` the stencils' second differences and ``Ω`` their weights;
+        its Hessian is :math:`H = 2 (DE_sL)^\top\Omega DE_sL + \lambda (E_dL)^\top W E_dL`.
+        A sparse banded matrix, or for degree 2 fitting (where the C¹ chain makes it dense) a
         ``LinearOperator``; see :class:`~casteljau.preconditioner.FlatPreconditioner`.
         """
         return self._flat.hessian
