@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from kernel_helpers import printed_without_numba
 
 from casteljau import Rotations
 from casteljau.manifolds import _rotation_kernels as kernels
@@ -201,20 +202,13 @@ def test_fused_paths_leave_small_batches_and_other_n_to_the_generic_path(monkeyp
 
 
 def test_no_fused_second_differences_with_numba_switched_off():
-    import os
-    import subprocess
-    import sys
-
     code = (
         "import numpy as np; from casteljau import Rotations;"
         "from casteljau.manifolds import _rotation_kernels as k; R = Rotations(3);"
         "p = R.random_point(np.random.default_rng(0), 200);"
         "print(k.AVAILABLE, R.fused_second_differences(p, p, p, np.ones(200), True))"
     )
-    env = {**os.environ, "CASTELJAU_NUMBA": "0"}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["False", "None"]
+    assert printed_without_numba(code) == ["False", "None"]
 
 
 def curve_points(kind: str, count: int, rng):

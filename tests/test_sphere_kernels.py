@@ -1,9 +1,8 @@
 """The optional compiled sphere kernels agree with the NumPy formulas they replace."""
 
-import os
-
 import numpy as np
 import pytest
+from kernel_helpers import printed_without_numba
 
 from casteljau import FittingProblem, Sphere
 from casteljau.manifolds import _sphere_kernels as kernels
@@ -200,19 +199,13 @@ def test_fused_second_differences_leave_other_arguments_to_numpy(monkeypatch):
 
 
 def test_no_fused_second_differences_with_numba_switched_off():
-    import subprocess
-    import sys
-
     code = (
         "import numpy as np; from casteljau import Sphere;"
         "from casteljau.manifolds import _sphere_kernels as k; S = Sphere(2);"
         "p = S.random_point(np.random.default_rng(0), 50);"
         "print(k.AVAILABLE, S.fused_second_differences(p, p, p, np.ones(50), True))"
     )
-    env = {**os.environ, "CASTELJAU_NUMBA": "0"}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["False", "None"]
+    assert printed_without_numba(code) == ["False", "None"]
 
 
 @pytest.mark.parametrize("dim", [2, 4])
