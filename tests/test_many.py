@@ -311,3 +311,29 @@ def test_command_line_results_and_resume(tmp_path, capsys):
     pd.testing.assert_frame_equal(casteljau.read_results(results), frame)
     assert run(tmp_path / "c.csv", "--resume") == 2
     assert "--resume continues the fits in --results DIR" in capsys.readouterr().err
+
+
+def test_a_script_on_standard_input_gets_every_track():
+    """Worker processes cannot run a main module read from stdin: fit_many runs the
+    tracks in this process instead, with a warning, and loses none."""
+    import subprocess
+    import sys
+
+    script = (
+        "import numpy as np, casteljau\n"
+        "from casteljau import Sphere\n"
+        "tracks = []\n"
+        "for k in range(30):\n"
+        "    t = np.arange(6.0)\n"
+        "    v = np.column_stack([0.1 * t, 0.05 * np.sin(t + k), 0 * t])\n"
+        "    tracks.append((t, Sphere(2).exp(np.broadcast_to([0, 0, 1.0], (6, 3)), v)))\n"
+        "res = casteljau.fit_many(Sphere(2), tracks, lam=10.0, workers=2, progress=False,\n"
+        "                         batch_size=5)\n"
+        "print(sum(isinstance(r, casteljau.TrackError) for r in res), len(res))\n"
+    )
+    run = subprocess.run(
+        [sys.executable, "-"], input=script, capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["0", "30"]
+    assert "cannot start from a main module that is not a file" in run.stderr

@@ -49,6 +49,8 @@ import inspect
 import itertools
 import os
 import pickle
+import sys
+import warnings
 from collections.abc import Iterator
 from typing import Any
 
@@ -76,6 +78,14 @@ def _check_options(fit_options: dict) -> None:
     own.discard("solver_options")
     check_keywords(fit_options, fit_many, own | solver_option_names())
     check_callback(fit_options.get("callback"))
+
+
+def _main_importable() -> bool:
+    """Whether new processes can import the main module, as a pool's workers do: a script
+    read on standard input (``python - < script.py``, ``__file__ = "<stdin>"``) is not a
+    file they can run.  A notebook or an interactive session has no ``__file__``: fine."""
+    path = getattr(sys.modules.get("__main__"), "__file__", None)
+    return path is None or os.path.exists(path)
 
 
 def _positive(name: str, value: Any) -> int:
@@ -308,6 +318,15 @@ class _Run:
                 break
         batches = itertools.chain(peeked, batches)
         workers = self.workers or os.cpu_count() or 1
+        if workers > 1 and runnable >= 2 and not _main_importable():
+            warnings.warn(
+                "fit_many: worker processes cannot start from a main module that is not a "
+                "file (a script read on standard input): the tracks run in this process; "
+                "save the script to a file for the pool",
+                RuntimeWarning,
+                stacklevel=4,  # fit_many's caller (through iterate and this generator)
+            )
+            workers = 1
         if workers == 1 or runnable < 2:
             yield from in_process(batches, self._payload(limit_threads=False))
             return
