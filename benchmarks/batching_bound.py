@@ -82,7 +82,7 @@ def main() -> None:
         eval_s.append(cpu(lambda p=problem, x=optimum: p._cost_and_gradient_unchecked(x), 5))
         evaluations.append(result.solver.gradient_evaluations)
         segments.append(problem.layout.n_segments)
-        samples.append(problem.samples)
+        samples.append(problem.n_acceleration)
 
     # the arithmetic of --stack typical tracks in one problem: a long smooth track with
     # stack × the median segments and samples
@@ -94,9 +94,9 @@ def main() -> None:
     s = np.linspace(0.0, 1.0, m)
     lon, lat = 3.0 * s + 0.02 * np.sin(40 * s), 0.4 + 0.3 * np.sin(5 * s)
     xyz = np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], -1)
-    stacked = FittingProblem(S2, xyz, hours, lam=10.0, samples=k * (n_samples - 1) + 1)
+    stacked = FittingProblem(S2, xyz, hours, lam=10.0)  # per segment: k × the evaluations
     x0 = stacked.initial_point()
-    stacked_setup = cpu(lambda: FittingProblem(S2, xyz, hours, lam=10.0, samples=stacked.samples))
+    stacked_setup = cpu(lambda: FittingProblem(S2, xyz, hours, lam=10.0))
     stacked_setup += cpu(lambda: stacked.preconditioner(x0, np.zeros_like(x0)))
     stacked_eval = cpu(lambda: stacked._cost_and_gradient_unchecked(x0), 5)
 
@@ -116,8 +116,8 @@ def main() -> None:
         ("stacked fit, lower bound (set-up + evaluations, no solver)", bound),
     ]
     print(
-        f"{len(tracks)} {source} tracks: median {n_typical} segments, {n_samples} samples "
-        f"({stacked.samples} in the stack of {k}); CPU time per track\n"
+        f"{len(tracks)} {source} tracks: median {n_typical} segments, {n_samples} acceleration "
+        f"evaluations ({stacked.n_acceleration} in the stack of {k}); CPU time per track\n"
     )
     print("| | ms per track |\n|---|---|")
     for name, value in rows:

@@ -3,14 +3,15 @@
 Run: ``python benchmarks/knot_rule.py [--ibtracs PATH]``.
 
 1. The longest track of the IBTrACS file (times in hours since its first fix), fitted with
-   the default knots on its first m points for m around the old 50-point threshold and
-   beyond: the number of segments, the acceleration samples, and the largest residual (km)
-   at the default λ = 10 and at a smoother λ = 1e-4.  The longest track has 153 fixes; the
-   200/201 and 1000–1002 rows (the :data:`~casteljau.knots.MAX_KNOTS_AT_DATA` threshold)
-   use a longer smooth path with noise, labelled "synthetic".
+   the default knots (one at every distinct time) on its first m points, for m around the
+   old 50-point threshold and beyond: the number of segments, the acceleration's curve
+   evaluations, and the largest residual (km) at λ = 10 and at a smoother λ = 1e-4.  The
+   longest track has 153 fixes; the 200/201 and 1000–1002 rows (an old threshold of the
+   knot rule) use a longer smooth path with noise, labelled "synthetic".
 2. The shipped polar wander path (31 poles at 23 distinct ages) with the default call
-   ``fit(Sphere(2), x, t)``: time, iterations, whether it converged; the same with the
-   repeated ages jittered apart by 1e-7 (distinct but nearly equal times).
+   ``fit(Sphere(2), x, t)`` (λ by GCV): time, iterations, whether it converged; the same
+   with the repeated ages jittered apart by 1e-7 (distinct but nearly equal times, which
+   R's tolerance for ties merges again).
 """
 
 from __future__ import annotations
@@ -71,7 +72,9 @@ def residual_row(label: str, t: np.ndarray, x: np.ndarray) -> str:
         cells.append(f"{km:8.2f} km {result.iterations:3d} it. {seconds:5.2f} s")
     p = result.problem
     return (
-        f"| {label} | {len(t)} | {p.layout.n_segments} | {p.samples} | " + " | ".join(cells) + " |"
+        f"| {label} | {len(t)} | {p.layout.n_segments} | {p.n_acceleration} | "
+        + " | ".join(cells)
+        + " |"
     )
 
 
@@ -103,7 +106,10 @@ def main() -> None:
     parser.add_argument("--ibtracs", type=Path, default=DEFAULT_IBTRACS)
     args = parser.parse_args()
 
-    print("| track | m | segments | samples | λ = 10: max residual | λ = 1e-4: max residual |")
+    print(
+        "| track | m | segments | acceleration evaluations | λ = 10: max residual "
+        "| λ = 1e-4: max residual |"
+    )
     print("|---|---|---|---|---|---|")
     if args.ibtracs.exists():
         name, hours, points = longest_track(args.ibtracs)

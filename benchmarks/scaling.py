@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 
 from casteljau import Euclidean, FittingProblem, Sphere
-from casteljau.preconditioner import FlatPreconditioner
+from casteljau.preconditioner import FlatModel, FlatPreconditioner
 
 
 def track(manifold, m: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -69,16 +69,11 @@ def row(manifold, n: int, rng: np.random.Generator) -> list[str]:
     problem.cost_and_gradient(x)  # warm (numba, caches)
     g = problem.gradient(x)
 
-    def factor():
-        return FlatPreconditioner(
-            problem.layout,
-            problem._segment,
-            problem._u,
-            problem.samples,
-            problem.sample_step,
-            problem.lam,
-            problem.weights,
+    def factor():  # assembled and factored, as a new problem does
+        model = FlatModel(
+            problem.layout, problem._segment, problem._u, problem.rule, problem.weights
         )
+        return FlatPreconditioner(model, problem.lam)
 
     flat = factor()
     return [

@@ -128,3 +128,15 @@ def test_samples_keeps_the_papers_grid():
         FittingProblem(Sphere(2), DATA_TABLE1, lam=10.0, samples=100, panels=2)
     with pytest.raises(ValueError, match="panels"):
         FittingProblem(Sphere(2), DATA_TABLE1, lam=10.0, panels=0)
+
+
+def test_times_closer_than_rs_tolerance_are_always_one_tie():
+    from casteljau.knots import tie_tolerance
+
+    base = np.linspace(0.0, 10.0, 21)
+    tol = tie_tolerance(base)
+    for offset in np.linspace(0.0, 1.0, 7):  # wherever R's bin edges fall
+        t = np.sort(np.concatenate([base, [5.05 + offset * tol, 5.05 + (offset + 0.5) * tol]]))
+        y = np.sin(t)[:, None]
+        problem = FittingProblem(Euclidean(1), y, t, lam=1.0)
+        assert len(problem.t) == 22 and problem.input_index.max() == 21

@@ -79,12 +79,12 @@ def tie_tolerance(t: Array) -> float:
 
 
 def tie_groups(t: Array, tolerance: float) -> Array:
-    """The group of every time: times in one bin of width ``tolerance`` (around the mean,
-    as R bins them) are ties.  ``tolerance = 0``: equal times only."""
+    """The group of every (non-decreasing) time: a time at most ``tolerance`` after the
+    previous one is its tie.  R bins the times into bins of width ``tolerance`` instead,
+    which can keep two times closer than that apart (on either side of a bin's edge);
+    chaining by the gaps never does.  ``tolerance = 0``: equal times only."""
     t = np.asarray(t, dtype=float)
-    if tolerance <= 0:
-        return np.unique(t, return_inverse=True)[1].reshape(-1)
-    return np.unique(np.round((t - np.mean(t)) / tolerance), return_inverse=True)[1].reshape(-1)
+    return np.concatenate([[0], np.cumsum(np.diff(t) > tolerance)]).astype(int)
 
 
 def merge_repeated(
