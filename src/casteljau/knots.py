@@ -10,9 +10,10 @@ extrapolate by the ratio of their lengths; the flat preconditioner absorbs that
 (``benchmarks/gap_ratio.py`` measures iterations and accuracy at gap ratios 1 to 10⁵).
 
 Repeated times: when the knots sit at the data (the default rule), the points sharing a
-time -- closer than :data:`TIE_TOLERANCE` times the interquartile range of the times, as
-R's ``smooth.spline`` decides sameness -- are first merged into their weighted Riemannian
-mean, their weights summed (:func:`merge_repeated`); with ``segments=k`` or ``knots=``
+time -- closer than :data:`TIE_TOLERANCE` times the interquartile range of the times to
+the previous one, R's ``smooth.spline`` tolerance for sameness (:func:`tie_groups`) -- are
+first merged into their weighted Riemannian mean, their weights summed
+(:func:`merge_repeated`); with ``segments=k`` or ``knots=``
 the data lie between the knots and are fitted as they are.  Without that tolerance, two
 fixes a few microseconds apart in a track of days would make a segment 10⁹ times shorter
 than the others, where no basis of double precision keeps the influence matrix's digits.
