@@ -229,20 +229,11 @@ class _Criterion:
         p = self.problem
         flat = FlatPreconditioner(p.flat_model, lam)
         leverage = self.influence.leverages(lam, flat.factor)
-        q = leverage / (lam * p.weights)  # e_kᵀH⁻¹e_k of every merged point
         trace = float(np.sum(leverage))
         x_lam = self._predict(flat, lam, self.grad_data)
+        if self.folds is None:
+            return self._score(lam, leverage, p.residuals(x_lam)), trace, x_lam
         w = self.input_weights
-        if self.method == "gcv" or self.folds is None:
-            r = p.residuals(x_lam)
-            if self.method == "gcv":
-                denominator = max(1.0 - trace / self.count, 1e-12) ** 2
-                score = float(np.sum(w * r**2)) / self.total_weight / denominator
-            else:  # leave-one-out, R's cv=TRUE: each point's share of its merged leverage
-                share = lam * w * q[p.input_index]
-                score = float(np.sum(w * (r / np.maximum(1.0 - share, 1e-12)) ** 2))
-                score /= self.total_weight
-            return score, trace, x_lam
         err, weight = 0.0, 0.0
         for (held, _, model), grad_data in zip(self.fold_models, self.fold_grads, strict=True):
             x_fold = self._predict(FlatPreconditioner(model, lam), lam, grad_data)
@@ -258,14 +249,18 @@ class _Criterion:
         if self.folds is not None:
             self.linearise(result.x)
             return self(result.lam)[0]
-        p, lam = self.problem, result.lam
-        leverage = self.influence.leverages(lam)
-        q = leverage / (lam * p.weights)
-        r, w = p.residuals(result.x), self.input_weights
+        leverage = self.influence.leverages(result.lam)
+        return self._score(result.lam, leverage, self.problem.residuals(result.x))
+
+    def _score(self, lam: float, leverage: Array, r: Array) -> float:
+        """GCV or leave-one-out CV (module docstring) from the merged points' leverages
+        and the residuals ``r`` of every input point."""
+        p, w = self.problem, self.input_weights
         if self.method == "gcv":
-            trace = float(np.sum(leverage))
-            denominator = max(1.0 - trace / self.count, 1e-12) ** 2
+            denominator = max(1.0 - float(np.sum(leverage)) / self.count, 1e-12) ** 2
             return float(np.sum(w * r**2)) / self.total_weight / denominator
+        # R's cv=TRUE: each point's share of its merged point's leverage
+        q = leverage / (lam * p.weights)  # e_kᵀH⁻¹e_k of every merged point
         share = lam * w * q[p.input_index]
         return float(np.sum(w * (r / np.maximum(1.0 - share, 1e-12)) ** 2)) / self.total_weight
 
