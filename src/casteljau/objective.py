@@ -543,19 +543,10 @@ class FittingProblem:
         control, backward, points, acc_gradient, data_log, acc, data_term = self._forward(
             x, gradient=True
         )
-        M = self.base
         with np.errstate(over="ignore", invalid="ignore"):  # checked below, as in _forward
-            grad_points = np.zeros(points.shape)
-            n_acc = self.n_acceleration
-            grad_points[:n_acc] = acc_gradient
-            if data_log is not None:
-                # ∇ ½λw d(B, d)² = -λ w log_B d
-                grad_points[n_acc:] = -M.expand(self.lam * self.weights) * data_log
-            grad_control = backward(grad_points)  # (n_segments, K + 1, ...)
-            grad = self.layout.adjoint(M, control, grad_control)
-            # Sums of many large cotangents leave rounding normal to the manifold (in the
-            # ambient coordinates); the Riemannian gradient is the tangent part.
-            grad = self.manifold.to_tangent(x, grad)
+            data_weights = None if data_log is None else self.lam * self.weights
+            cotangent = self._cotangent(points.shape, acc_gradient, data_log, data_weights)
+            grad = self._pull_back(x, control, backward, cotangent)
         if not np.all(np.isfinite(grad)):
             raise ValueError("numerical breakdown evaluating the gradient (not finite)")
         return acc + data_term, grad
@@ -572,18 +563,32 @@ class FittingProblem:
         x = self._check_x(x)
         weights = self.weights if weights is None else np.asarray(weights, dtype=float)
         control, backward, points, acc_gradient, data_log, _, _ = self._forward(x, gradient=True)
-        M = self.base
+        of_acceleration = self._cotangent(points.shape, acc_gradient, None, None)
+        of_data = self._cotangent(points.shape, None, data_log, weights)
+        return (
+            self._pull_back(x, control, backward, of_acceleration),
+            self._pull_back(x, control, backward, of_data),
+        )
+
+    def _cotangent(self, shape, acc_gradient, data_log, data_weights) -> Array:
+        r"""The cotangent at every evaluated point: the acceleration's gradient (if given) at
+        its points, then :math:`\nabla \tfrac12 w d(B, d)^2 = -w\log_B d` at the data (if
+        ``data_weights`` are given)."""
+        cotangent = np.zeros(shape)
         n_acc = self.n_acceleration
-        parts = []
-        for which in ("acceleration", "data"):
-            grad_points = np.zeros(points.shape)
-            if which == "acceleration":
-                grad_points[:n_acc] = acc_gradient
-            else:
-                grad_points[n_acc:] = -M.expand(weights) * data_log
-            grad = self.layout.adjoint(M, control, backward(grad_points))
-            parts.append(self.manifold.to_tangent(x, grad))
-        return parts[0], parts[1]
+        if acc_gradient is not None:
+            cotangent[:n_acc] = acc_gradient
+        if data_weights is not None:
+            cotangent[n_acc:] = -self.base.expand(data_weights) * data_log
+        return cotangent
+
+    def _pull_back(self, x, control, backward, cotangent) -> Array:
+        """The Riemannian gradient at the free points ``x`` of a cotangent at the evaluated
+        points: through the De Casteljau trees, then the C¹ map."""
+        grad = self.layout.adjoint(self.base, control, backward(cotangent))
+        # Sums of many large cotangents leave rounding normal to the manifold (in the
+        # ambient coordinates); the Riemannian gradient is the tangent part.
+        return self.manifold.to_tangent(x, grad)
 
     def residuals(self, x: ArrayLike) -> Array:
         """Distances :math:`d(B(t_i), d_i)` of every input point (:attr:`input_data`) to the
