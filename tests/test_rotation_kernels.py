@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from kernel_helpers import assert_agree as agree
 from kernel_helpers import printed_without_numba
 
 from casteljau import Rotations
@@ -240,21 +241,10 @@ def fused_and_generic(monkeypatch, left, centre, right, weight):
 
 
 def assert_agree(fused, generic, weight):
-    """Value to 1e-13 and gradients to 1e-12 relative, above the rounding of the residuals.
-
-    Each residual is known to ~ε absolute either way, so where the residuals are tiny (as
-    for constant points, where they are rounding alone) the agreement is bounded by ε
-    times the weights rather than relative to the (tiny) terms.
-    """
-    (value, grads), (value_np, grads_np) = fused, generic
-    weight = np.broadcast_to(weight, (len(grads_np[0]),))
-    floor = 2e-15 * np.sqrt(value_np * np.sum(weight)) + 1e-30 * np.sum(weight)
-    assert value == pytest.approx(value_np, rel=1e-13, abs=floor)
-    for grad, grad_np in zip(grads, grads_np, strict=True):
-        assert grad.shape == grad_np.shape
-        atol = 1e-12 * np.max(np.abs(grad_np)) + 1e-15 * 2.0 * np.max(weight)
-        np.testing.assert_allclose(grad, grad_np, rtol=0, atol=atol)
-        np.testing.assert_allclose(grad, -np.swapaxes(grad, -1, -2), atol=0)  # skew
+    """:func:`kernel_helpers.assert_agree`, and every gradient skew (a tangent of SO(3))."""
+    agree(fused, generic, weight)
+    for grad in fused[1]:
+        np.testing.assert_allclose(grad, -np.swapaxes(grad, -1, -2), atol=0)
 
 
 @pytest.mark.parametrize("kind", ["smooth", "random", "constant"])

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from kernel_helpers import printed_without_numba
+from kernel_helpers import assert_agree, printed_without_numba
 
 from casteljau import FittingProblem, Sphere
 from casteljau.manifolds import _sphere_kernels as kernels
@@ -84,23 +84,6 @@ def fused_and_numpy(monkeypatch, manifold, left, centre, right, weight):
         return (value, grads), second_differences(*args, gradient=True)
     finally:
         monkeypatch.setattr(kernels, "AVAILABLE", True)
-
-
-def assert_agree(fused, generic, weight):
-    """Value to 1e-13 and gradients to 1e-12 relative, above the rounding of the residuals.
-
-    Each residual angle is known to ~ε absolute either way (the two paths compute the
-    midpoint by different formulas), so where the residuals are tiny the agreement is
-    bounded by ε times the weights rather than relative to the (tiny) terms.
-    """
-    (value, grads), (value_np, grads_np) = fused, generic
-    weight = np.broadcast_to(weight, (len(grads_np[0]),))
-    floor = 2e-15 * np.sqrt(value_np * np.sum(weight)) + 1e-30 * np.sum(weight)
-    assert value == pytest.approx(value_np, rel=1e-13, abs=floor)
-    for grad, grad_np in zip(grads, grads_np, strict=True):
-        assert grad.shape == grad_np.shape
-        atol = 1e-12 * np.max(np.abs(grad_np)) + 1e-15 * 2.0 * np.max(weight)
-        np.testing.assert_allclose(grad, grad_np, rtol=0, atol=atol)
 
 
 @pytest.mark.parametrize("dim", [2, 5])
