@@ -25,6 +25,8 @@ and λ only, not on the data.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 import numpy as np
 from scipy import sparse
 from scipy.linalg import cholesky_banded
@@ -115,9 +117,13 @@ class Influence:
         if not len(model.data_u):
             raise ValueError("the influence matrix needs a finite lam (no data term otherwise)")
         self.model = model
-        self.start, self.rows = _data_windows(model)
         self.weights = model.weights
         self.natural = _is_natural_spline(model)
+
+    @cached_property
+    def _windows(self) -> tuple[Array, Array]:
+        """The rows of ``E`` as dense windows (for the banded path only)."""
+        return _data_windows(self.model)
 
     def factor(self, lam: float) -> Array:
         r"""The upper banded Cholesky factor of :math:`H(\lambda)`, λ > 0: the
@@ -129,7 +135,7 @@ class Influence:
         r""":math:`e_i^\top H^{-1} e_i` for every datum, from the factor of ``H``."""
         Z = banded_inverse(factor)
         b, n = Z.shape[0] - 1, Z.shape[1]
-        start, rows = self.start, self.rows
+        start, rows = self._windows
         width = rows.shape[1]
         if width - 1 > b:
             raise ValueError("internal error: a data row is wider than the Hessian's band")
