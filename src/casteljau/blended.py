@@ -100,7 +100,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .baselines import euclidean_fit
-from .curve import BezierCurve, C1Layout, TimedCurve, bernstein, locate
+from .bernstein import bernstein
+from .curve import BezierCurve, C1Layout, TimedCurve, locate
 from .manifolds.base import Array, Manifold
 from .validation import (
     check_count,

@@ -13,7 +13,6 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy import sparse
-from scipy.special import comb
 
 from .manifolds.base import Array, Manifold, adjoint_with_tape
 from .validation import as_real_array, check_count, frozen, validate_knots
@@ -114,17 +113,6 @@ def bezier_with_adjoint(
         return (summed @ per_evaluation).reshape(control.shape)
 
     return levels[-1][0], backward
-
-
-def bernstein(degree: int, u: ArrayLike) -> Array:
-    r"""Bernstein polynomials :math:`\binom Kj u^j (1-u)^{K-j}`, shape ``(len(u), K + 1)``."""
-    u = np.asarray(u, dtype=float)
-    powers = np.ones((len(u), degree + 1))
-    co_powers = np.ones((len(u), degree + 1))
-    for j in range(1, degree + 1):  # products, not float powers
-        powers[:, j] = powers[:, j - 1] * u
-        co_powers[:, degree - j] = co_powers[:, degree - j + 1] * (1.0 - u)
-    return comb(degree, np.arange(degree + 1)) * powers * co_powers
 
 
 def gather_control(control: Array, segment: Array) -> Array:
@@ -425,25 +413,20 @@ class C1Layout:
         h = np.diff(knots)
         self.extrapolation = 1.0 + h[1:] / h[:-1]  # the C¹ map's geodesic time, per junction
         self.n_free = n * (K - 2) + 1 if interpolation else n * (K - 1) + 2
-        # index of each control point in [free points, fixed junctions]; -1 = given by C¹
-        source = np.full((n, K + 1), -1, dtype=int)
-        junction = np.empty(n + 1, dtype=int)
-        count = 0
+        # index of each control point in [free points, fixed junctions]; -1 = given by C¹.
+        # Free points in order: (p_0,) b^0_1..b^0_{K-1}, (p_1,) b^1_2..b^1_{K-1}, ...
+        i, j = np.arange(n)[:, None], np.arange(K + 1)[None, :]
+        first_inner = np.where(i == 0, 1, 2)  # b^i_1 (i > 0) is given by the C¹ map
         if interpolation:
-            junction[:] = self.n_free + np.arange(n + 1)
+            junction = self.n_free + np.arange(n + 1)
+            inner_start = np.where(i == 0, 0, (K - 1) + (i - 1) * (K - 2))
         else:
-            junction[0] = count
-            count += 1
-        for i in range(n):
-            source[i, 0] = junction[i]
-            for j in range(1 if i == 0 else 2, K):
-                source[i, j] = count
-                count += 1
-            if not interpolation:
-                junction[i + 1] = count
-                count += 1
-            source[i, K] = junction[i + 1]
-        assert count == self.n_free
+            junction = np.concatenate([[0], np.arange(1, n + 1) * (K - 1) + 1])
+            inner_start = np.where(i == 0, 1, i * (K - 1) + 2)
+        source = np.where(
+            (j >= first_inner) & (j <= K - 1), inner_start + j - first_inner, -1
+        ).astype(int)
+        source[:, 0], source[:, K] = junction[:-1], junction[1:]
         self.source = source
         self.junction_index = junction
         self.stored = source >= 0

@@ -57,6 +57,7 @@ then not penalised, so this rule is for reproduction, not for uneven times.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,6 +110,16 @@ def second_differences(
     return value, (w_left, -scale * residual, w_right)
 
 
+@functools.lru_cache(maxsize=16)
+def _gauss_on_unit_interval(q: int) -> tuple[Array, Array]:
+    """Gauss–Legendre nodes and weights on [0, 1] (computed once per order: every problem
+    asks, and ``leggauss`` costs as much as the rest of the rule)."""
+    nodes, weights = np.polynomial.legendre.leggauss(q)
+    nodes, weights = 0.5 * (nodes + 1.0), 0.5 * weights
+    nodes.flags.writeable = weights.flags.writeable = False
+    return nodes, weights
+
+
 @dataclass(frozen=True)
 class AccelerationRule:
     r"""Where the discrete acceleration samples a curve, and the weight of each stencil.
@@ -146,8 +157,7 @@ class AccelerationRule:
         """Gauss–Legendre stencils inside every segment (module docstring)."""
         knots = np.asarray(knots, dtype=float)
         q = max(int(degree) - 1, 1)
-        nodes, node_weights = np.polynomial.legendre.leggauss(q)
-        nodes, node_weights = 0.5 * (nodes + 1.0), 0.5 * node_weights  # on [0, 1]
+        nodes, node_weights = _gauss_on_unit_interval(q)
         delta = STENCIL_FRACTION * float(nodes[0])
         panels = int(panels)
         h = np.diff(knots)

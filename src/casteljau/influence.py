@@ -31,14 +31,15 @@ import numpy as np
 from scipy import sparse
 from scipy.linalg import cholesky_banded
 
-from .curve import bernstein
-from .manifolds._compiled import numba
+from .bernstein import bernstein
+from .manifolds._compiled import kernel, writable
 from .manifolds.base import Array
 from .preconditioner import FlatModel, FlatPreconditioner
 
 
 def _selected_inverse(factor: Array, out: Array) -> None:  # pragma: no cover - compiled
-    """The recurrence of :func:`banded_inverse`, scalar by scalar (compiled when numba is)."""
+    """The recurrence of :func:`banded_inverse`, scalar by scalar (compiled unless the
+    kernels are off)."""
     b, n = factor.shape[0] - 1, factor.shape[1]
     for j in range(n - 1, -1, -1):
         d = factor[b, j]
@@ -55,8 +56,7 @@ def _selected_inverse(factor: Array, out: Array) -> None:  # pragma: no cover - 
         out[b, j] = (1.0 / d - total) / d
 
 
-if numba is not None:
-    _selected_inverse = numba.njit(cache=True)(_selected_inverse)
+_selected_inverse = kernel(_selected_inverse)
 
 
 def banded_inverse(factor: Array) -> Array:
@@ -67,7 +67,7 @@ def banded_inverse(factor: Array) -> Array:
     ``Z[b + i - j, j] = (H^{-1})[i, j]`` for ``0 ≤ j - i ≤ b`` (module docstring), in
     :math:`O(n b^2)`.
     """
-    factor = np.ascontiguousarray(factor, dtype=float)
+    factor = writable(factor)
     out = np.zeros(factor.shape)
     _selected_inverse(factor, out)
     return out

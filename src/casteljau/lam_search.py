@@ -87,7 +87,7 @@ GRID_PER_DECADE = 2
 BASIN_MARGIN = 0.05
 
 #: Absolute tolerance of the Brent refinement, in decades of λ.
-SEARCH_XATOL = 1e-8
+SEARCH_XATOL = 1e-5
 
 #: Scores closer than this (relative) are equal: the criterion's rounding.
 SCORE_TIES = 1e-10
@@ -232,13 +232,13 @@ class _Criterion:
         trace = float(np.sum(leverage))
         x_lam = self._predict(flat, lam, self.grad_data)
         if self.folds is None:
-            return self._score(lam, leverage, p.residuals(x_lam)), trace, x_lam
+            return self._score(lam, leverage, p._residuals_unchecked(x_lam)), trace, x_lam
         w = self.input_weights
         err, weight = 0.0, 0.0
         for (held, _, model), grad_data in zip(self.fold_models, self.fold_grads, strict=True):
             x_fold = self._predict(FlatPreconditioner(model, lam), lam, grad_data)
             members = np.isin(p.input_index, held)
-            r = p.residuals(x_fold)[members]
+            r = p._residuals_unchecked(x_fold)[members]
             err += float(np.sum(w[members] * r**2))
             weight += float(np.sum(w[members]))
         return err / max(weight, 1e-300), trace, x_lam

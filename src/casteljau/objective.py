@@ -283,17 +283,76 @@ class FittingProblem:
         return self._sites[1]
 
     @cached_property
+    def _on_knot(self) -> tuple[Array, Array, Array, Array]:
+        """``(tree, knot, segment, slot)``: the sites evaluated through De Casteljau trees,
+        and the data sites that sit on a knot (``u`` 0 or 1), where the curve is the control
+        point ``slot`` (0 or K) of ``segment`` itself.  With the default knots every datum
+        is on one: its tree would only copy that point forward and its cotangent back."""
+        segment, u = self._sites
+        on_knot = np.zeros(len(u), dtype=bool)
+        n_acc = self.n_acceleration
+        on_knot[n_acc:] = (u[n_acc:] == 0.0) | (u[n_acc:] == 1.0)
+        knot = np.flatnonzero(on_knot)
+        slot = np.where(u[knot] == 0.0, 0, self.degree)
+        return np.flatnonzero(~on_knot), knot, segment[knot], slot
+
+    @cached_property
     def _segment_sum(self):
         """The sparse map that sums per-evaluation cotangents into segments (built when the
         level-by-level backward pass first needs it: compiled trees sum as they go)."""
-        return segment_sum_matrix(self._segment, self.layout.n_segments)
+        return segment_sum_matrix(self._segment[self._on_knot[0]], self.layout.n_segments)
+
+    def _evaluate(self, control: Array, data_only: bool = False):
+        """The curve at every site (``data_only``: at the data times only) and the backward
+        pass of a cotangent there to ``control`` (:func:`~casteljau.curve.bezier_with_adjoint`;
+        data sites on a knot read their control point directly)."""
+        tree, knot, knot_segment, slot = self._on_knot
+        segment, u = self._sites
+        n_acc = self.n_acceleration
+        if data_only:
+            tree, knot = tree[tree >= n_acc] - n_acc, knot - n_acc
+            segment, u = segment[n_acc:], u[n_acc:]
+        if len(knot) == 0:
+            return bezier_with_adjoint(
+                self.base, control, segment, u, None if data_only else lambda: self._segment_sum
+            )
+        points = np.empty((len(u), *control.shape[2:]))
+        points[knot] = control[knot_segment, slot]
+        if len(tree) == 0:
+            backward_tree = None
+        else:
+            points[tree], backward_tree = bezier_with_adjoint(
+                self.base,
+                control,
+                segment[tree],
+                u[tree],
+                None if data_only else lambda: self._segment_sum,
+            )
+
+        def backward(cotangent: Array) -> Array:
+            if backward_tree is None:
+                grad = np.zeros(control.shape)
+            else:
+                grad = backward_tree(cotangent[tree])
+            np.add.at(grad, (knot_segment, slot), cotangent[knot])
+            return grad
+
+        return points, backward
 
     def __getstate__(self) -> dict:
         # What the times determine is rebuilt when needed: a pickled problem (every
         # FitResult holds one, and fit_many sends results between processes) keeps only
         # its inputs, about a fifth of the bytes.
         state = self.__dict__.copy()
-        for derived in ("rule", "_sites", "_segment_sum", "flat_model", "_flat", "_last_parts"):
+        for derived in (
+            "rule",
+            "_sites",
+            "_on_knot",
+            "_segment_sum",
+            "flat_model",
+            "_flat",
+            "_last_parts",
+        ):
             state.pop(derived, None)
         return state
 
@@ -429,9 +488,7 @@ class FittingProblem:
         self._last_parts = None
         control = self.control_points(x)
         self._check_off_cut_locus(control[:, :-1], control[:, 1:], "consecutive control points")
-        points, backward = bezier_with_adjoint(
-            self.base, control, self._segment, self._u, lambda: self._segment_sum
-        )
+        points, backward = self._evaluate(control)
         n_acc = self.n_acceleration
         acc, acc_gradient = self.rule.value_and_gradient(self.base, points[:n_acc], gradient)
         if self.interpolation:
@@ -595,9 +652,12 @@ class FittingProblem:
         curve of the free points ``x``: points merged at a repeated time each keep their own."""
         if self.interpolation:
             return np.zeros(len(self.input_data))
-        control = self.control_points(self._check_x(x))
-        n_acc = self.n_acceleration
-        at = bezier_with_adjoint(self.base, control, self._segment[n_acc:], self._u[n_acc:])[0]
+        return self._residuals_unchecked(self._check_x(x))
+
+    def _residuals_unchecked(self, x: Array) -> Array:
+        if self.interpolation:
+            return np.zeros(len(self.input_data))
+        at = self._evaluate(self.control_points(x), data_only=True)[0]
         return self.base.dist(at[self.input_index], self.input_data)
 
     def gradient(self, x: ArrayLike) -> Array:

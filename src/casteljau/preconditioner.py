@@ -78,7 +78,8 @@ from scipy import sparse
 from scipy.linalg import LinAlgError, cho_solve_banded, cholesky_banded
 from scipy.sparse.linalg import LinearOperator, splu
 
-from .curve import C1Layout, bernstein
+from .bernstein import bernstein
+from .curve import C1Layout
 from .manifolds.base import Array, Manifold
 from .manifolds.power import Power
 from .manifolds.product import Product

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy import sparse
 
+from ..bernstein import bernstein
 from .base import Array, Manifold
 
 
@@ -59,6 +61,25 @@ class Euclidean(Manifold):
         w = np.asarray(w, dtype=float)
         t = self.expand(t)
         return (1.0 - t) * w, t * w
+
+    def fused_bezier(self, control, segment, u):
+        # Flat De Casteljau is the Bernstein form, B(u) = Σ_j β_j(u) b_j: one sparse
+        # product forward and its transpose backward, instead of K levels of geodesics.
+        control = np.asarray(control, dtype=float)
+        n, width = control.shape[0], control.shape[1]
+        u = np.asarray(u, dtype=float)
+        columns = np.asarray(segment)[:, None] * width + np.arange(width)
+        rows = np.repeat(np.arange(len(u)), width)
+        evaluation = sparse.csr_matrix(
+            (bernstein(width - 1, u).ravel(), (rows, columns.ravel())), shape=(len(u), n * width)
+        )
+        points = evaluation @ control.reshape(n * width, -1)
+
+        def backward(cotangent: Array) -> Array:
+            cotangent = np.asarray(cotangent, dtype=float).reshape(len(u), -1)
+            return (evaluation.T @ cotangent).reshape(control.shape)
+
+        return points.reshape(len(u), *control.shape[2:]), backward
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         return self._as_points(x)
