@@ -1,20 +1,20 @@
-"""Optional compiled kernels for the sphere's two hot maps (``pip install casteljau[fast]``).
+"""Compiled kernels for the sphere's hot maps (numba; see :mod:`._compiled`).
 
 The De Casteljau tree of a fit evaluates tens of thousands of geodesics and their adjoints
 per gradient; in NumPy each is some twenty passes over memory, here one fused loop.  The
 formulas are exactly those of :meth:`Sphere.geodesic_tape` and
-:meth:`Sphere.adjoint_geodesic` (tests compare the two).  Without numba, or with the
-environment variable ``CASTELJAU_NUMBA=0``, :data:`AVAILABLE` is false and the sphere
-uses NumPy alone.
+:meth:`Sphere.adjoint_geodesic` (tests compare the two).  With the environment variable
+``CASTELJAU_NUMBA=0`` (or without numba), :data:`AVAILABLE` is false and the sphere uses
+NumPy alone.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._compiled import numba, rows, tree_levels
+from ._compiled import ENABLED, inner, kernel, rows, tree_levels, writable
 
-AVAILABLE = numba is not None
+AVAILABLE = ENABLED
 #: Batches smaller than this stay in NumPy (the call overhead would dominate: a kernel
 #: call costs about as much as five small NumPy operations).
 MIN_BATCH = 8
@@ -25,249 +25,219 @@ ANTIPODAL_MESSAGE = (
     "Sphere.log: points are antipodal, the logarithm (shortest geodesic) is undefined"
 )
 
-if AVAILABLE:
 
-    @numba.njit(cache=True)
-    def _sin_ratio(sin_ds, d, sin_d, s):
-        if d < 1e-6:
-            return s * (1.0 - d * d * (s * s - 1.0) / 6.0)
-        return sin_ds / sin_d
+@inner
+def _sin_ratio(sin_ds, d, sin_d, s):
+    if d < 1e-6:
+        return s * (1.0 - d * d * (s * s - 1.0) / 6.0)
+    return sin_ds / sin_d
 
-    @numba.njit(cache=True)
-    def _adjoint_weights(cos_d, sin_d, d, cos_td, sin_td, t, a):
-        """The coefficients of the geodesic's adjoint: ``w_x = r_x w + ux û + xx x`` and
-        ``w_y = r_y w + uy û + xy x``, with ``a = ⟨w, ġ/d⟩`` (see ``Sphere.adjoint_geodesic``)."""
-        r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - t)
-        r_y = _sin_ratio(sin_td, d, sin_d, t)
-        ux = a * (1.0 - t - r_x * cos_td)
-        xx = a * r_x * sin_td
-        uy = a * (t * cos_d - r_y * cos_td)
-        xy = a * (r_y * sin_td - t * sin_d)
-        return r_x, r_y, ux, xx, uy, xy
 
-    @numba.njit(cache=True)
-    def geodesic_tape_kernel(x, y, t, out, unit, scalars):  # pragma: no cover - compiled
-        """g(t; x, y) row by row; ``scalars`` rows get (cos d, sin d, d, cos td, sin td).
+@inner
+def _adjoint_weights(cos_d, sin_d, d, cos_td, sin_td, t, a):
+    """The coefficients of the geodesic's adjoint: ``w_x = r_x w + ux û + xx x`` and
+    ``w_y = r_y w + uy û + xy x``, with ``a = ⟨w, ġ/d⟩`` (see ``Sphere.adjoint_geodesic``)."""
+    r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - t)
+    r_y = _sin_ratio(sin_td, d, sin_d, t)
+    ux = a * (1.0 - t - r_x * cos_td)
+    xx = a * r_x * sin_td
+    uy = a * (t * cos_d - r_y * cos_td)
+    xy = a * (r_y * sin_td - t * sin_d)
+    return r_x, r_y, ux, xx, uy, xy
 
-        Returns the number of antipodal pairs (the caller raises).
-        """
-        rows, n = x.shape
-        antipodal = 0
-        for b in range(rows):
-            c = 0.0
-            for i in range(n):
-                c += x[b, i] * y[b, i]
-            s2 = 0.0
-            for i in range(n):
-                u = y[b, i] - c * x[b, i]
-                unit[b, i] = u
-                s2 += u * u
-            s = np.sqrt(s2)
-            if s < 1e-12 and c < 0.0:
-                antipodal += 1
-            inverse = 1.0 / s if s > 0.0 else 0.0
-            d = np.arctan2(s, c)
-            td = t[b] * d
-            cos_td = np.cos(td)
-            sin_td = np.sin(td)
-            for i in range(n):
-                unit[b, i] *= inverse
-                out[b, i] = cos_td * x[b, i] + sin_td * unit[b, i]
-            scalars[b, 0] = c
-            scalars[b, 1] = s
-            scalars[b, 2] = d
-            scalars[b, 3] = cos_td
-            scalars[b, 4] = sin_td
-        return antipodal
 
-    @numba.njit(cache=True)
-    def adjoint_kernel(x, w, t, unit, scalars, w_x, w_y):  # pragma: no cover - compiled
-        """The adjoint differentials of the geodesics taped by ``geodesic_tape_kernel``."""
-        rows, n = x.shape
-        for b in range(rows):
-            cos_d = scalars[b, 0]
-            sin_d = scalars[b, 1]
-            d = scalars[b, 2]
-            cos_td = scalars[b, 3]
-            sin_td = scalars[b, 4]
-            tb = t[b]
-            wu = 0.0
-            wx = 0.0
-            for i in range(n):
-                wu += w[b, i] * unit[b, i]
-                wx += w[b, i] * x[b, i]
-            a = cos_td * wu - sin_td * wx
-            r_x, r_y, ux, xx, uy, xy = _adjoint_weights(cos_d, sin_d, d, cos_td, sin_td, tb, a)
-            for i in range(n):
-                w_x[b, i] = r_x * w[b, i] + ux * unit[b, i] + xx * x[b, i]
-                w_y[b, i] = r_y * w[b, i] + uy * unit[b, i] + xy * x[b, i]
+@kernel
+def geodesic_tape_kernel(x, y, t, out, unit, scalars):  # pragma: no cover - compiled
+    """g(t; x, y) row by row; ``scalars`` rows get (cos d, sin d, d, cos td, sin td).
 
-    @numba.njit(cache=True)
-    def residual_frames_kernel(left, centre, right, unit, direction, scalars):  # pragma: no cover
-        """The midpoints and residual frames of the second differences, row by row.
+    Returns the number of antipodal pairs (the caller raises).
+    """
+    rows, n = x.shape
+    antipodal = 0
+    for b in range(rows):
+        c = 0.0
+        for i in range(n):
+            c += x[b, i] * y[b, i]
+        s2 = 0.0
+        for i in range(n):
+            u = y[b, i] - c * x[b, i]
+            unit[b, i] = u
+            s2 += u * u
+        s = np.sqrt(s2)
+        if s < 1e-12 and c < 0.0:
+            antipodal += 1
+        inverse = 1.0 / s if s > 0.0 else 0.0
+        d = np.arctan2(s, c)
+        td = t[b] * d
+        cos_td = np.cos(td)
+        sin_td = np.sin(td)
+        for i in range(n):
+            unit[b, i] *= inverse
+            out[b, i] = cos_td * x[b, i] + sin_td * unit[b, i]
+        scalars[b, 0] = c
+        scalars[b, 1] = s
+        scalars[b, 2] = d
+        scalars[b, 3] = cos_td
+        scalars[b, 4] = sin_td
+    return antipodal
 
-        For the stencil ``j`` of ``p = left[j]``, ``x = centre[j]``, ``q = right[j]``: the
-        midpoint ``g(1/2; p, q) = (p + q)/|p + q|`` (no angle needed), the unit
-        ``û = log_p q / d`` of the outer points' geodesic, the unit direction of the
-        residual ``log_x mid`` in ``direction``, and ``scalars`` = (⟨x, mid⟩,
-        |mid - ⟨x, mid⟩x|, cos d, sin d, |p + q| = 2 cos(d/2), |q - p| = 2 sin(d/2)).
-        The residual's angle is left to NumPy's vectorised ``arctan2``.  Returns the
-        number of antipodal pairs (the caller raises).
-        """
-        rows, n = centre.shape
-        antipodal = 0
-        for j in range(rows):
-            c = 0.0
-            for i in range(n):
-                c += left[j, i] * right[j, i]
-            s2 = 0.0
-            h2 = 0.0
-            k2 = 0.0
-            for i in range(n):
-                e = right[j, i] - c * left[j, i]
-                unit[j, i] = e
-                s2 += e * e
-                m = left[j, i] + right[j, i]
-                direction[j, i] = m  # the midpoint, for now
-                h2 += m * m
-                k = right[j, i] - left[j, i]
-                k2 += k * k
-            s = np.sqrt(s2)
-            h = np.sqrt(h2)
-            if (s < 1e-12 and c < 0.0) or h == 0.0:
-                antipodal += 1  # the caller raises: nothing more to compute here
-                h = 1.0
-            inverse = 1.0 / s if s > 0.0 else 0.0
-            c2 = 0.0
-            for i in range(n):
-                unit[j, i] *= inverse
-                direction[j, i] /= h
-                c2 += centre[j, i] * direction[j, i]
-            r2 = 0.0
-            for i in range(n):
-                e = direction[j, i] - c2 * centre[j, i]
-                direction[j, i] = e
-                r2 += e * e
-            r = np.sqrt(r2)
-            if r < 1e-12 and c2 < 0.0:
-                antipodal += 1
-            inverse = 1.0 / (r if r > 0.0 else 1.0)
-            for i in range(n):
-                direction[j, i] *= inverse
-            scalars[0, j] = c2
-            scalars[1, j] = r
-            scalars[2, j] = c
-            scalars[3, j] = s
-            scalars[4, j] = h
-            scalars[5, j] = np.sqrt(k2)
-        return antipodal
 
-    @numba.njit(cache=True)
-    def residual_gradient_kernel(
-        left, centre, unit, direction, scalars, angle, weight, g_left, g_centre, g_right
-    ):  # pragma: no cover
-        """The gradients of the second differences from ``residual_frames_kernel``'s frames
-        and the residuals' angles ``angle[0]`` with their cosines and sines ``angle[1:3]``.
+@kernel
+def adjoint_kernel(x, w, t, unit, scalars, w_x, w_y):  # pragma: no cover - compiled
+    """The adjoint differentials of the geodesics taped by ``geodesic_tape_kernel``."""
+    rows, n = x.shape
+    for b in range(rows):
+        cos_d = scalars[b, 0]
+        sin_d = scalars[b, 1]
+        d = scalars[b, 2]
+        cos_td = scalars[b, 3]
+        sin_td = scalars[b, 4]
+        tb = t[b]
+        wu = 0.0
+        wx = 0.0
+        for i in range(n):
+            wu += w[b, i] * unit[b, i]
+            wx += w[b, i] * x[b, i]
+        a = cos_td * wu - sin_td * wx
+        r_x, r_y, ux, xx, uy, xy = _adjoint_weights(cos_d, sin_d, d, cos_td, sin_td, tb, a)
+        for i in range(n):
+            w_x[b, i] = r_x * w[b, i] + ux * unit[b, i] + xx * x[b, i]
+            w_y[b, i] = r_y * w[b, i] + uy * unit[b, i] + xy * x[b, i]
 
-        Row by row the formulas of the NumPy path on the sphere, with ``scale = 2 weight[j]``:
-        the residual ``log_x mid`` (angle times direction), the midpoint's cotangent as the
-        residual carried along its own geodesic (``Sphere.transport_direction``), and its
-        adjoint as ``adjoint_kernel`` at t = 1/2, where ``sin(d/2)/sin d = 1/|p + q|`` and
-        the weights need no angle.  ``g_centre`` gets ``-scale·residual``, ``g_left`` and
-        ``g_right`` the two adjoints.
-        """
-        rows, n = centre.shape
-        res = np.empty(n)
-        for j in range(rows):
-            scale = 2.0 * weight[j]
-            d2 = angle[0, j]
-            square = 0.0
-            for i in range(n):
-                res[i] = d2 * direction[j, i]
-                square += res[i] * res[i]
-            length = np.sqrt(square)
-            inverse = 1.0 / (length if length > 0.0 else 1.0)
-            along = 0.0
-            for i in range(n):
-                along += res[i] * (res[i] * inverse)
-            cos_l = angle[1, j] - 1.0
-            sin_l = angle[2, j]
-            c = scalars[2, j]
-            s = scalars[3, j]
-            h = scalars[4, j]
-            k = scalars[5, j]
-            wu = 0.0
-            wx = 0.0
-            for i in range(n):
-                w = scale * (res[i] + along * (cos_l * (res[i] * inverse) - sin_l * centre[j, i]))
-                g_right[j, i] = w  # the midpoint's cotangent, for now
-                wu += w * unit[j, i]
-                wx += w * left[j, i]
-            a = 0.5 * h * wu - 0.5 * k * wx  # cos(d/2) ⟨w, û⟩ - sin(d/2) ⟨w, p⟩
-            ratio = 1.0 / h  # sin(d/2)/sin d, both ends
-            xx = a * 0.5 * k * ratio
-            uy = a * 0.5 * (c - 1.0)
-            xy = a * 0.5 * (k * ratio - s)
-            for i in range(n):
-                w = g_right[j, i]
-                g_centre[j, i] = -scale * res[i]
-                g_left[j, i] = ratio * w + xx * left[j, i]
-                g_right[j, i] = ratio * w + uy * unit[j, i] + xy * left[j, i]
 
-    @numba.njit(cache=True)
-    def tree_gather_kernel(control, segment, nodes):  # pragma: no cover - compiled
-        """The first level of the trees: ``nodes[j, b] = control[segment[b], j]``."""
-        width, count, n = control.shape[1], nodes.shape[1], nodes.shape[2]
-        for b in range(count):
-            k = segment[b]
-            for j in range(width):
-                for i in range(n):
-                    nodes[j, b, i] = control[k, j, i]
+@kernel
+def residual_frames_kernel(left, centre, right, unit, direction, scalars):  # pragma: no cover
+    """The midpoints and residual frames of the second differences, row by row.
 
-    @numba.njit(cache=True)
-    def tree_frames_kernel(nodes, below, size, units, scalars):  # pragma: no cover
-        """The frames of one level of De Casteljau trees, for every evaluation at once.
+    For the stencil ``j`` of ``p = left[j]``, ``x = centre[j]``, ``q = right[j]``: the
+    midpoint ``g(1/2; p, q) = (p + q)/|p + q|`` (no angle needed), the unit
+    ``û = log_p q / d`` of the outer points' geodesic, the unit direction of the
+    residual ``log_x mid`` in ``direction``, and ``scalars`` = (⟨x, mid⟩,
+    |mid - ⟨x, mid⟩x|, cos d, sin d, |p + q| = 2 cos(d/2), |q - p| = 2 sin(d/2)).
+    The residual's angle is left to NumPy's vectorised ``arctan2``.  Returns the
+    number of antipodal pairs (the caller raises).
+    """
+    rows, n = centre.shape
+    antipodal = 0
+    for j in range(rows):
+        c = 0.0
+        for i in range(n):
+            c += left[j, i] * right[j, i]
+        s2 = 0.0
+        h2 = 0.0
+        k2 = 0.0
+        for i in range(n):
+            e = right[j, i] - c * left[j, i]
+            unit[j, i] = e
+            s2 += e * e
+            m = left[j, i] + right[j, i]
+            direction[j, i] = m  # the midpoint, for now
+            h2 += m * m
+            k = right[j, i] - left[j, i]
+            k2 += k * k
+        s = np.sqrt(s2)
+        h = np.sqrt(h2)
+        if (s < 1e-12 and c < 0.0) or h == 0.0:
+            antipodal += 1  # the caller raises: nothing more to compute here
+            h = 1.0
+        inverse = 1.0 / s if s > 0.0 else 0.0
+        c2 = 0.0
+        for i in range(n):
+            unit[j, i] *= inverse
+            direction[j, i] /= h
+            c2 += centre[j, i] * direction[j, i]
+        r2 = 0.0
+        for i in range(n):
+            e = direction[j, i] - c2 * centre[j, i]
+            direction[j, i] = e
+            r2 += e * e
+        r = np.sqrt(r2)
+        if r < 1e-12 and c2 < 0.0:
+            antipodal += 1
+        inverse = 1.0 / (r if r > 0.0 else 1.0)
+        for i in range(n):
+            direction[j, i] *= inverse
+        scalars[0, j] = c2
+        scalars[1, j] = r
+        scalars[2, j] = c
+        scalars[3, j] = s
+        scalars[4, j] = h
+        scalars[5, j] = np.sqrt(k2)
+    return antipodal
 
-        ``nodes`` ``(L, S, n)`` holds the trees level-major (the ``K + 1`` control points,
-        then the ``K`` points of level 1, ...); the ``size + 1`` nodes of the level below
-        start at ``below``.  Geodesic ``g`` (the one that makes node ``K + 1 + g``) from
-        ``a = nodes[below + j]`` to ``b = nodes[below + j + 1]`` gets its unit direction
-        ``units[g]`` (``log_a b / d``), ``scalars[0, g] = cos d`` and ``scalars[1, g] = sin d``
-        (unnormalised, as in ``geodesic_tape_kernel``).  The angles and their sines and
-        cosines are left to NumPy, whose vectorised transcendental functions are several
-        times faster than a scalar loop's.  Returns the number of antipodal pairs.
-        """
-        count, n = nodes.shape[1], nodes.shape[2]
-        width = nodes.shape[0] - units.shape[0]
-        antipodal = 0
-        for j in range(size):
-            a = below + j
-            g = a + size + 1 - width
-            for b in range(count):
-                c = 0.0
-                for i in range(n):
-                    c += nodes[a, b, i] * nodes[a + 1, b, i]
-                s2 = 0.0
-                for i in range(n):
-                    e = nodes[a + 1, b, i] - c * nodes[a, b, i]
-                    units[g, b, i] = e
-                    s2 += e * e
-                s = np.sqrt(s2)
-                if s < 1e-12 and c < 0.0:
-                    antipodal += 1
-                inverse = 1.0 / s if s > 0.0 else 0.0
-                for i in range(n):
-                    units[g, b, i] *= inverse
-                scalars[0, g, b] = c
-                scalars[1, g, b] = s
-        return antipodal
 
-    @numba.njit(cache=True)
-    def tree_points_kernel(nodes, below, size, units, scalars):  # pragma: no cover
-        """The points ``cos(td) a + sin(td) û`` of one level, from ``tree_frames_kernel``'s
-        frames and ``scalars[3] = cos td``, ``scalars[4] = sin td``."""
-        count, n = nodes.shape[1], nodes.shape[2]
-        width = nodes.shape[0] - units.shape[0]
+@kernel
+def residual_gradient_kernel(
+    left, centre, unit, direction, scalars, angle, weight, g_left, g_centre, g_right
+):  # pragma: no cover
+    """The gradients of the second differences from ``residual_frames_kernel``'s frames
+    and the residuals' angles ``angle[0]`` with their cosines and sines ``angle[1:3]``.
+
+    Row by row the formulas of the NumPy path on the sphere, with ``scale = 2 weight[j]``:
+    the residual ``log_x mid`` (angle times direction), the midpoint's cotangent as the
+    residual carried along its own geodesic (``Sphere.transport_direction``), and its
+    adjoint as ``adjoint_kernel`` at t = 1/2, where ``sin(d/2)/sin d = 1/|p + q|`` and
+    the weights need no angle.  ``g_centre`` gets ``-scale·residual``, ``g_left`` and
+    ``g_right`` the two adjoints.
+    """
+    rows, n = centre.shape
+    res = np.empty(n)
+    for j in range(rows):
+        scale = 2.0 * weight[j]
+        d2 = angle[0, j]
+        square = 0.0
+        for i in range(n):
+            res[i] = d2 * direction[j, i]
+            square += res[i] * res[i]
+        length = np.sqrt(square)
+        inverse = 1.0 / (length if length > 0.0 else 1.0)
+        along = 0.0
+        for i in range(n):
+            along += res[i] * (res[i] * inverse)
+        cos_l = angle[1, j] - 1.0
+        sin_l = angle[2, j]
+        c = scalars[2, j]
+        s = scalars[3, j]
+        h = scalars[4, j]
+        k = scalars[5, j]
+        wu = 0.0
+        wx = 0.0
+        for i in range(n):
+            w = scale * (res[i] + along * (cos_l * (res[i] * inverse) - sin_l * centre[j, i]))
+            g_right[j, i] = w  # the midpoint's cotangent, for now
+            wu += w * unit[j, i]
+            wx += w * left[j, i]
+        a = 0.5 * h * wu - 0.5 * k * wx  # cos(d/2) ⟨w, û⟩ - sin(d/2) ⟨w, p⟩
+        ratio = 1.0 / h  # sin(d/2)/sin d, both ends
+        xx = a * 0.5 * k * ratio
+        uy = a * 0.5 * (c - 1.0)
+        xy = a * 0.5 * (k * ratio - s)
+        for i in range(n):
+            w = g_right[j, i]
+            g_centre[j, i] = -scale * res[i]
+            g_left[j, i] = ratio * w + xx * left[j, i]
+            g_right[j, i] = ratio * w + uy * unit[j, i] + xy * left[j, i]
+
+
+@kernel
+def tree_level_kernel(nodes, below, size, units, scalars, points):  # pragma: no cover
+    """One level of De Casteljau trees, for every evaluation at once (``tree_levels``).
+
+    ``nodes`` ``(L, S, n)`` holds the trees level-major (the ``K + 1`` control points,
+    then the ``K`` points of level 1, ...); the ``size + 1`` end points of the level's
+    geodesics start at ``below``, and geodesic ``g`` (the one that makes node
+    ``K + 1 + g``) runs from ``a = nodes[below + j]`` to ``b = nodes[below + j + 1]``.
+    With ``points``, first the level's points ``cos(td) a + sin(td) û`` from its frames
+    and ``scalars[3] = cos td``, ``scalars[4] = sin td``; the frames are then those of the
+    level above.  A level's frames: the unit directions ``units[g]`` (``log_a b / d``),
+    ``scalars[0, g] = cos d`` and ``scalars[1, g] = sin d`` (unnormalised, as in
+    ``geodesic_tape_kernel``).  The angles and their sines and cosines are left to NumPy,
+    whose vectorised transcendental functions are several times faster than a scalar
+    loop's.  Returns the number of antipodal pairs.
+    """
+    count, n = nodes.shape[1], nodes.shape[2]
+    width = nodes.shape[0] - units.shape[0]
+    if points:
         for j in range(size):
             a = below + j
             node = a + size + 1
@@ -277,54 +247,79 @@ if AVAILABLE:
                 sin_td = scalars[4, g, b]
                 for i in range(n):
                     nodes[node, b, i] = cos_td * nodes[a, b, i] + sin_td * units[g, b, i]
-
-    @numba.njit(cache=True)
-    def tree_adjoint_kernel(segment, u, nodes, units, scalars, w, grad):  # pragma: no cover
-        """Backward pass through the trees of ``tree_frames_kernel``, summed into ``grad``.
-
-        ``w`` ``(L, S, n)`` holds the cotangent at the curve points in its last level and
-        zeros elsewhere.  Every geodesic's cotangent goes to its two ends as in
-        ``adjoint_kernel``, level by level from the curve points down; the control points'
-        cotangents of evaluation ``b`` are added to ``grad[segment[b]]``
-        (``(n_segments, K + 1, n)``, zero on entry).
-        """
-        size_all, count, n = w.shape
-        width = grad.shape[1]
-        top = size_all - 1  # the first node of the level being pushed down
-        for size in range(1, width):
-            below = top - (size + 1)
-            for j in range(size):
-                node = top + j
-                a = below + j
-                g = node - width
-                for b in range(count):
-                    tb = u[b]
-                    cos_d = scalars[0, g, b]
-                    sin_d = scalars[1, g, b]
-                    d = scalars[2, g, b]
-                    cos_td = scalars[3, g, b]
-                    sin_td = scalars[4, g, b]
-                    wu = 0.0
-                    wx = 0.0
-                    for i in range(n):
-                        wu += w[node, b, i] * units[g, b, i]
-                        wx += w[node, b, i] * nodes[a, b, i]
-                    alpha = cos_td * wu - sin_td * wx
-                    r_x, r_y, ux, xx, uy, xy = _adjoint_weights(
-                        cos_d, sin_d, d, cos_td, sin_td, tb, alpha
-                    )
-                    for i in range(n):
-                        wn = w[node, b, i]
-                        e = units[g, b, i]
-                        p = nodes[a, b, i]
-                        w[a, b, i] += r_x * wn + ux * e + xx * p
-                        w[a + 1, b, i] += r_y * wn + uy * e + xy * p
-            top = below
+        below += size + 1
+        size -= 1
+    antipodal = 0
+    for j in range(size):
+        a = below + j
+        g = a + size + 1 - width
         for b in range(count):
-            k = segment[b]
-            for j in range(width):
+            c = 0.0
+            for i in range(n):
+                c += nodes[a, b, i] * nodes[a + 1, b, i]
+            s2 = 0.0
+            for i in range(n):
+                e = nodes[a + 1, b, i] - c * nodes[a, b, i]
+                units[g, b, i] = e
+                s2 += e * e
+            s = np.sqrt(s2)
+            if s < 1e-12 and c < 0.0:
+                antipodal += 1
+            inverse = 1.0 / s if s > 0.0 else 0.0
+            for i in range(n):
+                units[g, b, i] *= inverse
+            scalars[0, g, b] = c
+            scalars[1, g, b] = s
+    return antipodal
+
+
+@kernel
+def tree_adjoint_kernel(segment, u, nodes, units, scalars, w, grad):  # pragma: no cover
+    """Backward pass through the trees of ``tree_level_kernel``, summed into ``grad``.
+
+    ``w`` ``(L, S, n)`` holds the cotangent at the curve points in its last level and
+    zeros elsewhere.  Every geodesic's cotangent goes to its two ends as in
+    ``adjoint_kernel``, level by level from the curve points down; the control points'
+    cotangents of evaluation ``b`` are added to ``grad[segment[b]]``
+    (``(n_segments, K + 1, n)``, zero on entry).
+    """
+    size_all, count, n = w.shape
+    width = grad.shape[1]
+    top = size_all - 1  # the first node of the level being pushed down
+    for size in range(1, width):
+        below = top - (size + 1)
+        for j in range(size):
+            node = top + j
+            a = below + j
+            g = node - width
+            for b in range(count):
+                tb = u[b]
+                cos_d = scalars[0, g, b]
+                sin_d = scalars[1, g, b]
+                d = scalars[2, g, b]
+                cos_td = scalars[3, g, b]
+                sin_td = scalars[4, g, b]
+                wu = 0.0
+                wx = 0.0
                 for i in range(n):
-                    grad[k, j, i] += w[j, b, i]
+                    wu += w[node, b, i] * units[g, b, i]
+                    wx += w[node, b, i] * nodes[a, b, i]
+                alpha = cos_td * wu - sin_td * wx
+                r_x, r_y, ux, xx, uy, xy = _adjoint_weights(
+                    cos_d, sin_d, d, cos_td, sin_td, tb, alpha
+                )
+                for i in range(n):
+                    wn = w[node, b, i]
+                    e = units[g, b, i]
+                    p = nodes[a, b, i]
+                    w[a, b, i] += r_x * wn + ux * e + xx * p
+                    w[a + 1, b, i] += r_y * wn + uy * e + xy * p
+        top = below
+    for b in range(count):
+        k = segment[b]
+        for j in range(width):
+            for i in range(n):
+                grad[k, j, i] += w[j, b, i]
 
 
 class KernelTape:
@@ -341,7 +336,7 @@ def geodesic_tape(x, y, t):
     t = np.asarray(t, dtype=float)
     shape = np.broadcast_shapes(np.shape(x), np.shape(y), (*t.shape, 1))
     xs, ys = rows(x, shape, 1), rows(y, shape, 1)
-    ts = np.ascontiguousarray(np.broadcast_to(t[..., None], shape)[..., 0], dtype=float).ravel()
+    ts = writable(np.broadcast_to(t[..., None], shape)[..., 0]).ravel()
     out = np.empty_like(xs)
     unit = np.empty_like(xs)
     scalars = np.empty((len(xs), 5))
@@ -359,11 +354,6 @@ def adjoint(tape: KernelTape, w):
     return w_x.reshape(tape.shape), w_y.reshape(tape.shape)
 
 
-def _rows(a) -> np.ndarray:
-    """``a`` as a C-contiguous, writable float array: one compiled specialisation for all."""
-    return np.require(a, dtype=float, requirements=("C", "W"))
-
-
 def second_differences(left, centre, right, weight, gradient: bool):
     """Compiled :func:`casteljau.discretisation.second_differences` on the sphere.
 
@@ -374,9 +364,9 @@ def second_differences(left, centre, right, weight, gradient: bool):
     passes around NumPy's vectorised angles: the midpoints and residual frames, then
     (with ``gradient``) the gradients.
     """
-    left, centre, right = _rows(left), _rows(centre), _rows(right)
+    left, centre, right = writable(left), writable(centre), writable(right)
     count, n = centre.shape
-    weight = _rows(np.broadcast_to(np.asarray(weight, dtype=float), (count,)))
+    weight = writable(np.broadcast_to(np.asarray(weight, dtype=float), (count,)))
     unit = np.empty((count, n))
     direction = np.empty((count, n))
     scalars = np.empty((6, count))
@@ -401,25 +391,24 @@ def second_differences(left, centre, right, weight, gradient: bool):
 def bezier(control, segment, u):
     """Compiled :func:`casteljau.curve.bezier_with_adjoint` on the sphere: ``(points, backward)``.
 
-    The trees of all evaluations level by level: per level one compiled pass for the
-    frames, NumPy's vectorised ``arctan2``, ``cos`` and ``sin`` for the angles, one
-    compiled pass for the points; the backward pass in one compiled loop.
+    The trees of all evaluations level by level (``tree_levels``): per level NumPy's
+    vectorised ``arctan2``, ``cos`` and ``sin`` for the angles between compiled passes for
+    the frames and the points; the backward pass in one compiled loop.
     """
-    control = np.ascontiguousarray(control, dtype=float)
-    segment = np.ascontiguousarray(segment, dtype=np.intp)
-    u = np.ascontiguousarray(u, dtype=float)
+    control = np.asarray(control, dtype=float)
+    segment = writable(segment, np.int64)
+    u = writable(u)
     n_segments, width, n = control.shape
     count = len(u)
     geodesics = width * (width - 1) // 2
     nodes = np.empty((width + geodesics, count, n))
-    tree_gather_kernel(control, segment, nodes)
+    nodes[:width] = control[segment].transpose(1, 0, 2)  # the trees' first level
     units = np.empty((geodesics, count, n))
     scalars = np.empty((5, geodesics, count))  # cos d, sin d, d, cos td, sin td
     if not tree_levels(
         width,
         u,
-        lambda below, size: tree_frames_kernel(nodes, below, size, units, scalars),
-        lambda below, size: tree_points_kernel(nodes, below, size, units, scalars),
+        lambda below, size, points: tree_level_kernel(nodes, below, size, units, scalars, points),
         scalars[1],
         scalars[0],
         scalars[2:],
