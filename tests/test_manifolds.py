@@ -663,4 +663,5 @@ def test_fit_converges_quietly(m, mode):
     assert result.converged, result.reason
     assert result.iterations < 100
     problem = casteljau.FittingProblem(m, data, t, lam=50.0, samples=201, **options)
-    assert 0 < result.cost < problem.cost(problem.initial_point())
+    # never above the start (on ℝⁿ the default start is already the optimum)
+    assert 0 < result.cost <= problem.cost(problem.initial_point())

@@ -138,7 +138,8 @@ def fit(
         segments=segments,
         panels=panels,
     )
-    x0 = start_point(problem, init)
+    # an automatic λ starts at the problem's own scale (lam_search), not at the λ = 1 above
+    x0 = None if choice is not None and init is None else start_point(problem, init)
     if choice is not None:
         return select_lam(
             problem,

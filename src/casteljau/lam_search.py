@@ -95,6 +95,9 @@ SCORE_TIES = 1e-10
 #: The search ends when the choice moves by less than this many decades between two fits.
 LAM_TOLERANCE = 1e-2
 
+#: A fit whose own criterion is this much (relative) above another fit's is not returned.
+ACTUAL_MARGIN = 1e-3
+
 #: At most this many nonlinear fits per choice of λ.
 MAX_FITS = 5
 
@@ -345,7 +348,7 @@ def _search(criterion: _Criterion, lo: float, hi: float, current: float | None =
 
 def select_lam(
     problem: FittingProblem,
-    x0: Array,
+    x0: Array | None,
     method: str,
     *,
     solver: str = "lbfgs",
@@ -354,7 +357,8 @@ def select_lam(
     random_state: int | None = 0,
     **options: Any,
 ) -> FitResult:
-    """λ by GCV or cross-validation for ``problem`` (its own λ is ignored); the fit at it.
+    """λ by GCV or cross-validation for ``problem`` (its own λ is ignored); the fit at it,
+    from ``x0`` (``None``: a curve through the data, ``initial_point(tangent=False)``).
 
     Called by :func:`casteljau.fit` for ``lam="gcv"`` and ``lam="cv"`` (module docstring);
     the result has ``lam`` (the choice) and ``lam_search`` (a :class:`LamSearch`).
@@ -371,12 +375,20 @@ def select_lam(
     begin = time.perf_counter()
     criterion = _Criterion(problem, method, folds if method == "cv" else None, random_state)
     lo, hi = criterion.bracket()
+    if x0 is None:
+        # a curve through the data: a start that depends on no λ (nor on the unit of time),
+        # and from which the flat model's first pass is well conditioned
+        x0 = problem.initial_point(tangent=False)
     x, result, choices, fits = x0, None, [], 0
     tried: list = []
+    # every fit: its actual criterion, and the last pass that evaluated its λ (its table)
+    fitted: list[list] = []
     while True:
         criterion.linearise(x)
         current = None if result is None else float(np.log10(result.lam / criterion.scale))
         best, tried = _search(criterion, lo, hi, current)
+        if fitted:  # linearised at the last fit, this pass evaluated its λ too
+            fitted[-1][2] = tried
         s, x_pred = best[0], best[3]
         lam = criterion.scale * 10.0**s
         choices.append(lam)
@@ -396,8 +408,16 @@ def select_lam(
             # at the cut locus): keep the last fit that converged, with its own search
             break
         result, x = attempt, attempt.x
+        fitted.append([criterion.actual(result), result, tried])
         if confirmed:
             break
+    # The flat model far from its linearisation point can mislead a pass (an ill-conditioned
+    # step towards the straight lines): the last fit unless another one's own residuals
+    # score better by more than the linearisation's accuracy (ACTUAL_MARGIN).
+    best_actual = min(entry[0] for entry in fitted)
+    actual, result, tried = next(
+        entry for entry in reversed(fitted) if entry[0] <= best_actual * (1.0 + ACTUAL_MARGIN)
+    )
     result.lam_search = LamSearch(
         method=method,
         lams=np.array([criterion.scale * 10.0 ** entry[0] for entry in tried]),
@@ -408,7 +428,7 @@ def select_lam(
         fits=fits,
         passes=len(choices),
         choices=np.array(choices),
-        score=criterion.actual(result),
+        score=actual,
         time=time.perf_counter() - begin,
         folds=None if criterion.folds is None else len(criterion.folds),
     )

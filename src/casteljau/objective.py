@@ -26,6 +26,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .bernstein import bernstein
 from .curve import (
     BezierCurve,
     C1Layout,
@@ -37,6 +38,7 @@ from .discretisation import DEFAULT_PANELS, AccelerationRule
 from .initial import start_curve
 from .knots import default_knots, merge_repeated, tie_groups, tie_tolerance
 from .manifolds.base import Array, Manifold
+from .manifolds.euclidean import Euclidean
 from .manifolds.power import Power
 from .preconditioner import FlatModel, FlatPreconditioner
 from .validation import (
@@ -468,13 +470,59 @@ class FittingProblem:
             )
         return x
 
-    def initial_point(self) -> Array:
-        """A C¹ curve through (near) the data, as free points (:func:`initial.start_curve`)."""
+    def initial_point(self, tangent: bool = True) -> Array:
+        r"""Where a fit starts by default, as free points.
+
+        Fitting, with every datum within :data:`TANGENT_START_RADIUS` of the middle one
+        :math:`q`: the optimum of the flat model in :math:`T_q\mathcal M`, mapped back
+        (:meth:`_tangent_start`; on ℝⁿ the solution itself).  Otherwise, and for
+        interpolation, or with ``tangent=False``: a C¹ curve through (near) the data
+        (:func:`initial.start_curve`), which depends on no λ.
+        """
+        start = self._tangent_start() if tangent else None
+        if start is not None:
+            return start
         t, data = self._t, self.data
         if np.any(np.diff(t) == 0):  # data between the knots at repeated times
             t, data, _, _ = merge_repeated(self.base, t, data, self.weights)
         control = start_curve(self.base, t, data, self.layout.knots, self.degree)
         return self.layout.free_points(control)
+
+    def _tangent_start(self) -> Array | None:
+        r"""The flat model's optimum in the tangent space at the middle datum :math:`q`.
+
+        With :math:`v_i = \log_q d_i`, the free points :math:`z` minimising
+        :math:`A + \frac\lambda2\sum_i w_i\|E_i L z - v_i\|^2` in the flat model solve
+        :math:`H z = \lambda L^\top E^\top W v` with the problem's own factored flat Hessian
+        ``H``; the start is :math:`\exp_q z`.  Its error is of the order of the curvature
+        times the data's spread squared: one Newton step less than from a curve through
+        the data, at the cost of one banded solve.  ``None`` for interpolation, a singular
+        ``H`` (λ = 0), or data beyond :data:`TANGENT_START_RADIUS` of :math:`q`.
+        """
+        if self.interpolation or not self.flat_model.definite(self.lam):
+            return None
+        M, data = self.base, self.data
+        q = np.broadcast_to(data[len(data) // 2], data.shape)
+        with np.errstate(all="ignore"):
+            try:
+                v = M.log(q, data)
+            except ValueError:
+                return None
+            if not (np.all(np.isfinite(v)) and np.all(M.norm(q, v) <= TANGENT_START_RADIUS)):
+                return None
+        n_acc, K = self.n_acceleration, self.degree
+        segment, u = self._segment[n_acc:], self._u[n_acc:]
+        flat_v = v.reshape(len(v), -1)
+        weighted = (self.lam * self.weights)[:, None, None] * bernstein(K, u)[:, :, None]
+        at_control = np.zeros((self.layout.n_segments, K + 1, flat_v.shape[1]))
+        np.add.at(at_control, segment, weighted * flat_v[:, None, :])
+        flat = Euclidean(shape=(flat_v.shape[1],))
+        rhs = self.layout.adjoint(flat, at_control, at_control)  # Lᵀ, the flat C¹ map's
+        z = self._flat.solve(rhs).reshape(len(rhs), *M.point_shape)
+        q = np.broadcast_to(q[0], z.shape)
+        with np.errstate(all="ignore"):
+            x = M.exp(q, M.to_tangent(q, z))
+        return x if np.all(np.isfinite(x)) else None
 
     # -- objective ------------------------------------------------------------------
 
@@ -677,6 +725,10 @@ class FittingProblem:
 
 #: Distance (radians) to the cut locus below which the objective is not evaluated.
 CUT_LOCUS_MARGIN = 1e-3
+
+#: Largest distance of a datum from the middle one for the tangent-space start: within it
+#: (a quarter of a great circle on the unit sphere) one tangent space is a faithful chart.
+TANGENT_START_RADIUS = np.pi / 2
 
 
 def _knots(
