@@ -45,7 +45,6 @@ from scipy.spatial.transform import Rotation, RotationSpline
 import casteljau
 from casteljau import Euclidean, Rotations, Sphere
 from casteljau.experiments import DATA_25, DATA_TABLE1, curve_26, curve_table1
-from casteljau.manifolds import _compiled
 
 DEFAULT_TRACKS = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo_1980.csv"
 
@@ -259,7 +258,7 @@ def main() -> None:
         smoothing_case(args.repeat),
         *sphere_case(args.repeat),
     ]
-    numba = "numba on" if _compiled.ENABLED else "NumPy only"
+    numba = "NumPy only" if os.environ.get("CASTELJAU_NUMBA", "1") == "0" else "numba on"
     print(
         f"{os.cpu_count()} cores, {platform.machine()}, Python {platform.python_version()}, "
         f"NumPy {np.__version__}, SciPy {scipy.__version__}, {numba}; medians of "
