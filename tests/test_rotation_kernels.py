@@ -8,7 +8,7 @@ from kernel_helpers import printed_without_numba
 from casteljau import Rotations
 from casteljau.manifolds import _rotation_kernels as kernels
 
-pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="kernels off (CASTELJAU_NUMBA=0)")
 
 SO3 = Rotations(3)
 

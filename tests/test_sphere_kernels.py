@@ -7,7 +7,7 @@ from kernel_helpers import assert_agree, printed_without_numba
 from casteljau import FittingProblem, Sphere
 from casteljau.manifolds import _sphere_kernels as kernels
 
-pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="kernels off (CASTELJAU_NUMBA=0)")
 
 
 @pytest.fixture

@@ -43,7 +43,7 @@ def _selected_inverse(factor: Array, out: Array) -> None:  # pragma: no cover - 
     b, n = factor.shape[0] - 1, factor.shape[1]
     for j in range(n - 1, -1, -1):
         d = factor[b, j]
-        last = min(j + b, n - 1)
+        last = j + b if j + b < n - 1 else n - 1  # (builtin min costs a compile)
         for k in range(last, j, -1):
             total = 0.0
             for m in range(j + 1, last + 1):  # Z[m, k], stored by its upper triangle

@@ -53,7 +53,7 @@ def kernel(func):
 
 def inner(func):
     """Mark ``func`` as a kernel called from other kernels only (no Python entry point)."""
-    return _Lazy(func, {"no_cpython_wrapper": True}) if ENABLED else func
+    return _Lazy(func, {"no_cpython_wrapper": True, "cache": False}) if ENABLED else func
 
 
 def _dispatchers(namespace: dict) -> dict:
@@ -67,7 +67,8 @@ def _dispatchers(namespace: dict) -> dict:
             import numba
 
             for name, f in lazy.items():
-                namespace[name] = numba.njit(cache=True, no_cfunc_wrapper=True, **f.options)(f.func)
+                options = {"cache": True, "no_cfunc_wrapper": True, **f.options}
+                namespace[name] = numba.njit(**options)(f.func)
     return namespace
 
 

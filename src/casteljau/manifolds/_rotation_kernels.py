@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._compiled import ENABLED, kernel, rows, tree_levels, writable
+from ._compiled import ENABLED, inner, kernel, rows, tree_levels, writable
 
 AVAILABLE = ENABLED
 #: Batches (of rotations) smaller than this stay in NumPy (the call overhead would dominate).
@@ -31,7 +31,7 @@ MIN_BATCH = 8
 MIN_FUSED = 64
 
 
-@kernel
+@inner
 def _log_row(q, v, b):  # pragma: no cover - compiled
     """Axis vector of log q into ``v`` (as ``_log_vector3``); False at an angle π."""
     w0 = 0.5 * (q[2, 1] - q[1, 2])
@@ -54,35 +54,31 @@ def _log_row(q, v, b):  # pragma: no cover - compiled
             d = (q[i, i] - c) / (1.0 - c)
             if d > best:
                 best, col = d, i
-        a = np.empty(3)
-        for i in range(3):
-            a[i] = (0.5 * (q[i, col] + q[col, i]) - (c if i == col else 0.0)) / (1.0 - c)
-        norm = np.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
-        dot = 0.0
-        for i in range(3):
-            a[i] /= norm
-            dot += a[i] * (w0 if i == 0 else (w1 if i == 1 else w2))
-        sign = -1.0 if dot < 0.0 else 1.0
-        for i in range(3):
-            v[b, i] = sign * a[i] * theta
+        a0 = (0.5 * (q[0, col] + q[col, 0]) - (c if col == 0 else 0.0)) / (1.0 - c)
+        a1 = (0.5 * (q[1, col] + q[col, 1]) - (c if col == 1 else 0.0)) / (1.0 - c)
+        a2 = (0.5 * (q[2, col] + q[col, 2]) - (c if col == 2 else 0.0)) / (1.0 - c)
+        norm = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        a0, a1, a2 = a0 / norm, a1 / norm, a2 / norm
+        sign = -1.0 if a0 * w0 + a1 * w1 + a2 * w2 < 0.0 else 1.0
+        v[b, 0], v[b, 1], v[b, 2] = sign * a0 * theta, sign * a1 * theta, sign * a2 * theta
     return True
 
 
-@kernel
+@inner
 def _half_sinc(s, theta, sin_s):
     if theta < 1e-6:
         return 0.5 * s * (1.0 - s * s * theta * theta / 24.0)
     return sin_s / theta
 
 
-@kernel
+@inner
 def _half_sin_ratio(s, theta, sin_s, sin_1):
     if theta < 1e-6:
         return s * (1.0 - theta * theta * (s * s - 1.0) / 24.0)
     return sin_s / sin_1
 
 
-@kernel
+@inner
 def _relative_quaternion(aw, ax, ay, az, bw, bx, by, bz):
     """``r = ā ⊗ b``, the rotation from ``a`` to ``b``, on the hemisphere ``r_w ≥ 0``."""
     rw = aw * bw + ax * bx + ay * by + az * bz
@@ -94,7 +90,7 @@ def _relative_quaternion(aw, ax, ay, az, bw, bx, by, bz):
     return rw, rx, ry, rz
 
 
-@kernel
+@inner
 def _quaternion_product(aw, ax, ay, az, bw, bx, by, bz):
     """``a ⊗ b``: the quaternion of the rotation ``R(a) R(b)``."""
     return (
@@ -105,7 +101,7 @@ def _quaternion_product(aw, ax, ay, az, bw, bx, by, bz):
     )
 
 
-@kernel
+@inner
 def _relative(x, y, b, q):  # pragma: no cover - compiled
     """``q = x[b]ᵀ y[b]``, the rotation from ``x[b]`` to ``y[b]``."""
     for i in range(3):
@@ -115,28 +111,14 @@ def _relative(x, y, b, q):  # pragma: no cover - compiled
 
 
 @kernel
-def log_kernel(x, y, v):  # pragma: no cover - compiled
-    """Axis vectors of log(xᵀy) row by row; returns the number of angles π."""
-    rows = x.shape[0]
-    q = np.empty((3, 3))
-    failed = 0
-    for b in range(rows):
-        _relative(x, y, b, q)
-        if not _log_row(q, v, b):
-            failed += 1
-    return failed
-
-
-@kernel
-def geodesic_tape_kernel(x, y, t, out, v, scalars):  # pragma: no cover - compiled
+def geodesic_tape_kernel(x, y, t, out, v, scalars, q, step):  # pragma: no cover - compiled
     """x exp(t log(xᵀy)) row by row.
 
     ``v`` gets the axis vectors, ``scalars`` rows (θ, cos θ/2, sin θ/2, cos tθ/2,
-    sin tθ/2).  Returns the number of angles π (the caller raises).
+    sin tθ/2); ``q`` and ``step`` are 3×3 work arrays (kernels that allocate take longer
+    to compile).  Returns the number of angles π (the caller raises).
     """
     rows = x.shape[0]
-    q = np.empty((3, 3))
-    step = np.empty((3, 3))
     failed = 0
     for b in range(rows):
         _relative(x, y, b, q)
@@ -216,12 +198,10 @@ def adjoint_kernel(w, t, v, scalars, w_x, w_y):  # pragma: no cover - compiled
 
 
 @kernel
-def transport_kernel(v, w, out):  # pragma: no cover - compiled
-    """e^{-V/2} W e^{V/2} row by row, Rodrigues' formula as in ``_expm_skew3``."""
+def transport_kernel(v, w, out, omega, half, left):  # pragma: no cover - compiled
+    """e^{-V/2} W e^{V/2} row by row, Rodrigues' formula as in ``_expm_skew3``; ``omega``,
+    ``half`` and ``left`` are 3×3 work arrays."""
     rows = v.shape[0]
-    omega = np.empty((3, 3))
-    half = np.empty((3, 3))
-    left = np.empty((3, 3))
     for b in range(rows):
         for i in range(3):
             for j in range(3):
@@ -229,11 +209,11 @@ def transport_kernel(v, w, out):  # pragma: no cover - compiled
         a0, a1, a2 = omega[2, 1], omega[0, 2], omega[1, 0]
         theta = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
         if theta < 1e-6:
-            sa = 1.0 - theta**2 / 6.0
-            sb = 0.5 - theta**2 / 24.0
+            sa = 1.0 - theta * theta / 6.0
+            sb = 0.5 - theta * theta / 24.0
         else:
             sa = np.sin(theta) / theta
-            sb = (1.0 - np.cos(theta)) / theta**2
+            sb = (1.0 - np.cos(theta)) / (theta * theta)
         for i in range(3):
             for j in range(3):
                 sq = omega[i, 0] * omega[0, j] + omega[i, 1] * omega[1, j]
@@ -251,7 +231,7 @@ def transport_kernel(v, w, out):  # pragma: no cover - compiled
                 ] * half[j, 2]
 
 
-@kernel
+@inner
 def _hat_into(out, b, a0, a1, a2):
     out[b, 0, 0] = out[b, 1, 1] = out[b, 2, 2] = 0.0
     out[b, 2, 1], out[b, 0, 2], out[b, 1, 0] = a0, a1, a2
@@ -433,8 +413,8 @@ def tree_level_kernel(
 
 
 @kernel
-def bezier_adjoint_kernel(cotangent, segment, tape, total, grad):  # pragma: no cover
-    """The backward pass of the trees taped by ``tree_step_kernel``, summed by segment.
+def bezier_adjoint_kernel(cotangent, segment, tape, total, grad, w):  # pragma: no cover
+    """The backward pass of the trees taped by ``tree_level_kernel``, summed by segment.
 
     Evaluation by evaluation, from the root down: the cotangents of a row of the tree
     live in one row of ``K + 1`` axis vectors, updated in place from the right
@@ -442,14 +422,12 @@ def bezier_adjoint_kernel(cotangent, segment, tape, total, grad):  # pragma: no 
     below; node ``i + 1`` is done with by then), so node ``i`` gets ``w_x`` of
     geodesic ``i`` plus ``w_y`` of geodesic ``i - 1``, as in ``de_casteljau_adjoint``.
     The control points' axis vectors are summed into ``total``
-    ``(n_segments, K + 1, 3)`` in the order of the evaluations (as the segment-sum
-    matrix does), and ``grad`` (``(n_segments·(K + 1), 3, 3)``) gets them as skew
-    matrices.
+    ``(n_segments, K + 1, 3)``, zero on entry, in the order of the evaluations (as the
+    segment-sum matrix does), and ``grad`` (``(n_segments·(K + 1), 3, 3)``) gets them as
+    skew matrices.  ``w`` ``(K + 1, 3)`` is a work array.
     """
     count = total.shape[1]
     geodesics = tape.shape[1]
-    w = np.empty((count, 3))
-    total[:] = 0.0
     for b in range(cotangent.shape[0]):
         w[0, 0] = 0.5 * (cotangent[b, 2, 1] - cotangent[b, 1, 2])
         w[0, 1] = 0.5 * (cotangent[b, 0, 2] - cotangent[b, 2, 0])
@@ -484,7 +462,7 @@ def bezier_adjoint_kernel(cotangent, segment, tape, total, grad):  # pragma: no 
 
 @kernel
 def second_differences_kernel(
-    left, centre, right, weight, g_left, g_centre, g_right
+    left, centre, right, weight, g_left, g_centre, g_right, ql, qc, qr
 ):  # pragma: no cover - compiled
     """The weighted sum of squared second differences and (if wanted) its gradients, fused.
 
@@ -497,13 +475,11 @@ def second_differences_kernel(
     ``adjoint_kernel`` at t = 1/2 is ``ω/2 ± tan(θ/4)/2 · a × ω``, with
     ``tan(θ/4) a = r_vec/(|r| + r_w)``.  ``g_centre`` gets ``-ω`` and ``g_left``,
     ``g_right`` the two adjoints, as skew matrices (each ``(J, 3, 3)``, or all three
-    empty for the value alone).  Returns ``(Σ weight·|e|², angles π)``.
+    empty for the value alone); ``ql``, ``qc``, ``qr`` ``(J, 4)`` get the stencils'
+    quaternions.  Returns ``(Σ weight·|e|², angles π)``.
     """
     rows = centre.shape[0]
     gradient = g_centre.shape[0] > 0
-    ql = np.empty((rows, 4))
-    qc = np.empty((rows, 4))
-    qr = np.empty((rows, 4))
     quaternions_kernel(left, ql)
     quaternions_kernel(centre, qc)
     quaternions_kernel(right, qr)
@@ -560,6 +536,11 @@ class KernelTape:
         self.t, self.v, self.scalars, self.shape = t, v, scalars, shape
 
 
+def _work(count: int) -> list[np.ndarray]:
+    """``count`` 3×3 work arrays for a kernel."""
+    return [np.empty((3, 3)) for _ in range(count)]
+
+
 def _shape(*shapes):
     """The broadcast shape, without NumPy's general machinery when all agree."""
     first = shapes[0]
@@ -569,10 +550,19 @@ def _shape(*shapes):
 
 
 def log_vector(x, y):
-    """Compiled ``_log_vector3(xᵀ y)``: axis vectors of shape ``(..., 3)``."""
+    """Compiled ``_log_vector3(xᵀ y)``: axis vectors of shape ``(..., 3)``.
+
+    The axis vectors of ``geodesic_tape_kernel`` at t = 0: its few more operations per row
+    cost less than compiling a kernel of their own.
+    """
     shape = _shape(np.shape(x), np.shape(y))
-    v = np.empty((int(np.prod(shape[:-2])), 3))
-    if log_kernel(rows(x, shape, 2), rows(y, shape, 2), v):
+    xs = rows(x, shape, 2)
+    count = len(xs)
+    v = np.empty((count, 3))
+    scalars = np.empty((count, 5))
+    if geodesic_tape_kernel(
+        xs, rows(y, shape, 2), np.zeros(count), np.empty_like(xs), v, scalars, *_work(2)
+    ):
         raise ValueError(_PI_MESSAGE)
     return v.reshape(*shape[:-2], 3)
 
@@ -582,7 +572,7 @@ def transport_direction(v, w):
     shape = _shape(np.shape(v), np.shape(w))
     ws = rows(w, shape, 2)
     out = np.empty_like(ws)
-    transport_kernel(rows(v, shape, 2), ws, out)
+    transport_kernel(rows(v, shape, 2), ws, out, *_work(3))
     return out.reshape(shape)
 
 
@@ -597,7 +587,7 @@ def geodesic_tape(x, y, t):
     out = np.empty_like(xs)
     v = np.empty((len(xs), 3))
     scalars = np.empty((len(xs), 5))
-    if geodesic_tape_kernel(xs, ys, ts, out, v, scalars):
+    if geodesic_tape_kernel(xs, ys, ts, out, v, scalars, *_work(2)):
         raise ValueError(_PI_MESSAGE)
     return out.reshape(shape), KernelTape(ts, v, scalars, shape)
 
@@ -646,11 +636,11 @@ def bezier(control, segment, u):
         raise ValueError(_PI_MESSAGE)
 
     def backward(cotangent):
-        total = np.empty((n_segments, width, 3))
+        total = np.zeros((n_segments, width, 3))
         grad = np.empty((n_segments, width, 3, 3))
-        bezier_adjoint_kernel(
-            rows(cotangent, (count, 3, 3), 2), segment, tape, total, grad.reshape(-1, 3, 3)
-        )
+        cotangent = rows(cotangent, (count, 3, 3), 2)
+        w = np.empty((width, 3))
+        bezier_adjoint_kernel(cotangent, segment, tape, total, grad.reshape(-1, 3, 3), w)
         return grad
 
     return points, backward
@@ -670,7 +660,7 @@ def second_differences(left, centre, right, weight, gradient: bool):
     shape = (count, 3, 3) if gradient else (0, 3, 3)
     g_left, g_centre, g_right = np.empty(shape), np.empty(shape), np.empty(shape)
     total, failed = second_differences_kernel(
-        left, centre, right, weight, g_left, g_centre, g_right
+        left, centre, right, weight, g_left, g_centre, g_right, *np.empty((3, count, 4))
     )
     if failed:
         raise ValueError(_PI_MESSAGE)

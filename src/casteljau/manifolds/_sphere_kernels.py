@@ -168,7 +168,7 @@ def residual_frames_kernel(left, centre, right, unit, direction, scalars):  # pr
 
 @kernel
 def residual_gradient_kernel(
-    left, centre, unit, direction, scalars, angle, weight, g_left, g_centre, g_right
+    left, centre, unit, direction, scalars, angle, weight, g_left, g_centre, g_right, res
 ):  # pragma: no cover
     """The gradients of the second differences from ``residual_frames_kernel``'s frames
     and the residuals' angles ``angle[0]`` with their cosines and sines ``angle[1:3]``.
@@ -178,10 +178,9 @@ def residual_gradient_kernel(
     residual carried along its own geodesic (``Sphere.transport_direction``), and its
     adjoint as ``adjoint_kernel`` at t = 1/2, where ``sin(d/2)/sin d = 1/|p + q|`` and
     the weights need no angle.  ``g_centre`` gets ``-scale·residual``, ``g_left`` and
-    ``g_right`` the two adjoints.
+    ``g_right`` the two adjoints; ``res`` (of the size of a point) is a work array.
     """
     rows, n = centre.shape
-    res = np.empty(n)
     for j in range(rows):
         scale = 2.0 * weight[j]
         d2 = angle[0, j]
@@ -383,7 +382,17 @@ def second_differences(left, centre, right, weight, gradient: bool):
     g_centre = np.empty((count, n))
     g_right = np.empty((count, n))
     residual_gradient_kernel(
-        left, centre, unit, direction, scalars, angle, weight, g_left, g_centre, g_right
+        left,
+        centre,
+        unit,
+        direction,
+        scalars,
+        angle,
+        weight,
+        g_left,
+        g_centre,
+        g_right,
+        np.empty(n),
     )
     return total, (g_left, g_centre, g_right)
 

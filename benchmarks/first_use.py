@@ -1,0 +1,137 @@
+"""First use: ``import casteljau`` and the first fits of a fresh process, cold and warm.
+
+Run: ``python benchmarks/first_use.py [--repeat 3]``.  Each measurement runs in a fresh
+interpreter.  *Cold*: with an empty ``NUMBA_CACHE_DIR`` (a new temporary directory), so
+every compiled kernel a fit needs is compiled there and then.  *Warm*: with a cache
+directory filled by an earlier process, so the kernels are loaded from numba's cache.
+*NumPy*: with ``CASTELJAU_NUMBA=0``.  In that order, each process times
+
+* ``import casteljau`` (NumPy already imported);
+* the first S² fit, ``fit(Sphere(2), x, t)`` on a smooth walk of 31 points (λ by GCV);
+* a second S² fit of the same data with ``lam=10.0``;
+* the first SO(3) fit, ``interpolate(Rotations(3), R, t)`` on 20 rotations at irregular
+  times;
+
+and the script prints the median of ``--repeat`` processes per step, interleaving the
+three modes, in wall time and, for the cold runs, also in CPU time (compiling is
+single-threaded, and CPU time is less disturbed by other work on the machine).  The budget
+for the cold first S² fit plus the first SO(3) fit is 2 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+
+STEPS = ["import casteljau", "S² fit, λ by GCV", "S² fit, λ = 10", "SO(3) interpolate"]
+
+
+def sphere_walk(m: int = 31):
+    """``m`` points of a smooth walk on S² at irregular (hourly-like) times."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(3.0, 9.0, m - 1))])
+    lon = 0.02 * t + 0.1 * np.sin(0.05 * t)
+    lat = 0.3 + 0.005 * t + 0.002 * rng.standard_normal(m)
+    x = np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], -1)
+    return x, t
+
+
+def rotation_walk(m: int = 20):
+    """``m`` rotations (a seeded random walk, Rodrigues' formula) at irregular times."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, m - 1))])
+    R = [np.eye(3)]
+    for v in 0.6 * rng.standard_normal((m - 1, 3)) / np.sqrt(3):
+        theta = np.linalg.norm(v)
+        k = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]) / theta
+        step = np.eye(3) + np.sin(theta) * k + (1 - np.cos(theta)) * (k @ k)
+        R.append(step @ R[-1])
+    return np.array(R), t
+
+
+def child() -> None:
+    """Time the steps in this (fresh) process and print them as JSON: wall, then CPU."""
+    import time
+
+    import numpy  # noqa: F401  (not part of the import time measured)
+
+    x, t = sphere_walk()
+    R, s = rotation_walk()
+    wall, cpu = [], []
+
+    def lap(start: float, start_cpu: float) -> None:
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+
+    start, start_cpu = time.perf_counter(), time.process_time()
+    import casteljau
+
+    lap(start, start_cpu)
+    for run in (
+        lambda: casteljau.fit(casteljau.Sphere(2), x, t),
+        lambda: casteljau.fit(casteljau.Sphere(2), x, t, lam=10.0),
+        lambda: casteljau.interpolate(casteljau.Rotations(3), R, s),
+    ):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        run()
+        lap(start, start_cpu)
+    print(json.dumps([wall, cpu]))
+
+
+def measure(cache_dir: str, numba: bool = True) -> list[list[float]]:
+    """The steps' wall and CPU times in a fresh interpreter with numba's cache in
+    ``cache_dir``."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
+    env.pop("CASTELJAU_NUMBA", None)
+    if not numba:
+        env["CASTELJAU_NUMBA"] = "0"
+    out = subprocess.run(
+        [sys.executable, __file__, "--child"], env=env, capture_output=True, text=True
+    )
+    if out.returncode:
+        raise RuntimeError(out.stderr)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        child()
+        return
+    runs = {"cold": [], "cold, CPU": [], "warm": [], "NumPy": []}
+    with tempfile.TemporaryDirectory() as warm:
+        measure(warm)  # fills the warm cache
+        for _ in range(args.repeat):
+            with tempfile.TemporaryDirectory() as cold:
+                wall, cpu = measure(cold)
+                runs["cold"].append(wall)
+                runs["cold, CPU"].append(cpu)
+            runs["warm"].append(measure(warm)[0])
+            with tempfile.TemporaryDirectory() as empty:
+                runs["NumPy"].append(measure(empty, numba=False)[0])
+    print(f"medians of {args.repeat} fresh processes per mode, seconds")
+    print(f"| step | {' | '.join(runs)} |")
+    print(f"|---|{'---|' * len(runs)}")
+    medians = {m: [statistics.median(s) for s in zip(*r, strict=True)] for m, r in runs.items()}
+    for i, step in enumerate(STEPS):
+        print(f"| {step} | {' | '.join(f'{m[i]:.3f}' for m in medians.values())} |")
+    first = {mode: m[1] + m[3] for mode, m in medians.items()}
+    print(f"| first S² + first SO(3) fit | {' | '.join(f'{v:.3f}' for v in first.values())} |")
+    worst = max(r[1] + r[3] for r in runs["cold"])
+    print(f"cold first S² + first SO(3): median {first['cold']:.2f} s, worst {worst:.2f} s")
+
+
+if __name__ == "__main__":
+    main()
