@@ -665,3 +665,24 @@ def test_fit_converges_quietly(m, mode):
     problem = casteljau.FittingProblem(m, data, t, lam=50.0, samples=201, **options)
     # never above the start (on ℝⁿ the default start is already the optimum)
     assert 0 < result.cost <= problem.cost(problem.initial_point())
+
+
+@pytest.mark.parametrize("m", MANIFOLDS)
+def test_power_inner_of_one_point_is_the_sum_of_the_base_inners(m):
+    """The one-``vdot`` path of ``Power.inner`` (a constant ``ambient_metric``) agrees with
+    the sum of the base manifold's own inner products, and any manifold declaring a
+    constant metric has one."""
+    from casteljau.manifolds.power import Power
+
+    rng = _rng(m, 29)
+    x = m.random_point(rng, 5)
+    u, v = m.random_tangent(x, rng), m.random_tangent(x, rng)
+    P = Power(m, 5)
+    expected = float(np.sum(m.inner(x, u, v)))
+    assert float(P.inner(x, u, v)) == pytest.approx(expected, rel=1e-13, abs=1e-15)
+    if m.ambient_metric is not None:
+        assert np.allclose(m.inner(x, u, v), m.ambient_metric * np.sum(u * v, axis=m_axes(m)))
+
+
+def m_axes(m):
+    return tuple(range(-len(m.point_shape), 0))

@@ -166,6 +166,25 @@ def test_banded_hessian_is_the_dense_one(degree, interpolation, n, rule):
 
 @pytest.mark.parametrize("rule", RULES)
 @pytest.mark.parametrize(("degree", "interpolation", "n"), CASES)
+def test_compiled_band_assembly_is_the_numpy_one(degree, interpolation, n, rule, monkeypatch):
+    """The compiled accumulation of the flat Hessian's bands and the vectorised NumPy one
+    (the path without the kernels) give the same bands, bandwidths included."""
+    from casteljau import preconditioner
+    from casteljau.preconditioner import FlatModel
+
+    problem = uneven_problem(Euclidean(3), degree, interpolation, n, rule=rule)
+    args = (problem.layout, problem._segment, problem._u, problem.rule, problem.weights)
+    compiled = FlatModel(*args)
+    monkeypatch.setattr(preconditioner, "ENABLED", False)
+    numpy_only = FlatModel(*args)
+    for name in ("acceleration_band", "data_band"):
+        a, b = getattr(compiled, name), getattr(numpy_only, name)
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13 * np.max(np.abs(b)))
+
+
+@pytest.mark.parametrize("rule", RULES)
+@pytest.mark.parametrize(("degree", "interpolation", "n"), CASES)
 def test_preconditioner_is_the_dense_one_with_projection(degree, interpolation, n, rule):
     S2 = Sphere(2)
     problem = uneven_problem(S2, degree, interpolation, n, seed=1, rule=rule)

@@ -56,7 +56,7 @@ def test_large_problem_same_cost_and_gradient_with_and_without_kernels(monkeypat
         ),
     )
     problem = FittingProblem(S, data, t, lam=5.0, segments=8, samples=2001)
-    x = problem.initial_point()
+    x = problem.initial_point(tangent=False)  # far from the optimum: A is not all rounding
     f, g = problem.cost_and_gradient(x)
     monkeypatch.setattr(kernels, "AVAILABLE", False)
     f_np, g_np = problem.cost_and_gradient(x)

@@ -80,6 +80,7 @@ from scipy.sparse.linalg import LinearOperator, splu
 
 from .bernstein import bernstein
 from .curve import C1Layout
+from .manifolds._compiled import ENABLED, kernel, writable
 from .manifolds.base import Array, Manifold
 from .manifolds.power import Power
 from .manifolds.product import Product
@@ -185,6 +186,22 @@ def _second_difference_rows(segment: Array, u: Array, rule, degree: int) -> tupl
 
 def _blocks_to_band(index: Array, weight: Array, starts: Array, blocks: Array, n_y: int) -> Array:
     """Blocks on the control values ``v`` carried to ``y`` and summed, in upper band storage."""
+    if ENABLED:  # one compiled pass (for a small problem, the dozens of NumPy calls below
+        # cost more than all its arithmetic); the NumPy path is the reference
+        return _accumulate_band(
+            np.ascontiguousarray(index, dtype=np.int64),
+            writable(weight),
+            np.ascontiguousarray(starts, dtype=np.int64),
+            writable(blocks),
+            int(n_y),
+        )
+    return _blocks_to_band_numpy(index, weight, starts, blocks, n_y)
+
+
+def _blocks_to_band_numpy(
+    index: Array, weight: Array, starts: Array, blocks: Array, n_y: int
+) -> Array:
+    """:func:`_blocks_to_band` in vectorised NumPy (without the kernels; their reference)."""
     # windows may reach past the last value: pad with values of weight 0
     pad = max(0, int(np.max(starts, initial=0)) + blocks.shape[1] - len(index))
     index = np.concatenate([index, np.zeros((pad, 2), dtype=int)])
@@ -193,6 +210,57 @@ def _blocks_to_band(index: Array, weight: Array, starts: Array, blocks: Array, n
     bandwidth = width_y - 1
     flat = ((bandwidth + offset) * n_y + column).ravel()
     return np.bincount(flat, values.ravel(), (bandwidth + 1) * n_y).reshape(bandwidth + 1, n_y)
+
+
+def _accumulate_band(
+    index: Array, weight: Array, starts: Array, blocks: Array, n_y: int
+) -> Array:  # pragma: no cover - compiled
+    r""":math:`\sum_b L_b^\top B_b L_b` in upper band storage, entry by entry (compiled).
+
+    Block ``b`` sits on the control values ``v[starts[b] : starts[b] + W]``; value ``a`` is
+    ``Σ_c weight[a, c] · y[index[a, c]]`` (values past the end, or of weight 0, are none).
+    First the bandwidth (the widest span of coordinates a block touches), then every
+    product ``weight · B · weight`` with its coordinates ``i ≤ j`` added to ``H[i, j]``.
+    """
+    count, width = blocks.shape[0], blocks.shape[1]
+    n_v = index.shape[0]
+    bandwidth = 0
+    for b in range(count):
+        lo, hi = n_y, -1
+        for r in range(width):
+            a = starts[b] + r
+            if a >= n_v:
+                break
+            for c in range(2):
+                if weight[a, c] != 0.0:
+                    lo = min(lo, index[a, c])
+                    hi = max(hi, index[a, c])
+        if hi >= 0:
+            bandwidth = max(bandwidth, hi - lo)
+    band = np.zeros((bandwidth + 1, n_y))
+    for b in range(count):
+        for r in range(width):
+            a = starts[b] + r
+            if a >= n_v:
+                break
+            for c in range(2):
+                w_a = weight[a, c]
+                if w_a == 0.0:
+                    continue
+                i = index[a, c]
+                for q in range(width):
+                    a2 = starts[b] + q
+                    if a2 >= n_v:
+                        break
+                    for d in range(2):
+                        w_b = weight[a2, d]
+                        j = index[a2, d]
+                        if w_b != 0.0 and i <= j:
+                            band[bandwidth + i - j, j] += w_a * w_b * blocks[b, r, q]
+    return band
+
+
+_accumulate_band = kernel(_accumulate_band)
 
 
 def add_bands(a: Array, b: Array, scale: float = 1.0) -> Array:
@@ -346,6 +414,18 @@ class FlatPreconditioner:
         self.coordinates = M = model.coordinates
         #: :math:`H_y` in upper band storage: ``H`` itself unless ``K = 2`` fitting
         self.band = band = model.band(lam)
+        # No ridge where H is positive definite: the factor is then that of H itself, which
+        # the influence trace needs exactly.  Where rounding still fails the factorisation
+        # (segments 10⁴ and more apart in length), the diagonal is raised by a few units of
+        # rounding, relative to each entry; a singular H (λ = 0) gets a ridge relative to
+        # the mean diagonal of H_y (= H for K >= 3).  Ridges are built only when needed.
+        if model.definite(lam):
+            try:
+                self.factor = cholesky_banded(band, lower=False, check_finite=False)
+                self.ridge = 0.0
+                return
+            except LinAlgError:
+                pass
         if M is None:
             ridge_band = np.ones((1, band.shape[1]))
         else:
@@ -353,15 +433,10 @@ class FlatPreconditioner:
             if ridge_band.shape[0] > band.shape[0]:
                 pad = np.zeros((ridge_band.shape[0] - band.shape[0], band.shape[1]))
                 band = np.vstack([pad, band])
-        # No ridge where H is positive definite: the factor is then that of H itself, which
-        # the influence trace needs exactly.  Where rounding still fails the factorisation
-        # (segments 10⁴ and more apart in length), the diagonal is raised by a few units of
-        # rounding, relative to each entry; a singular H (λ = 0) gets a ridge relative to
-        # the mean diagonal of H_y (= H for K >= 3).
         scale = float(np.mean(band[-1]))
         ridges = [RIDGE * boost * scale * ridge_band for boost in (1.0, 1e2, 1e4, 1e6)]
         if model.definite(lam):
-            raised = [relative * band[-1:] for relative in (0.0, 1e-15, 1e-14, 1e-13, 1e-12)]
+            raised = [relative * band[-1:] for relative in (1e-15, 1e-14, 1e-13, 1e-12)]
             ridges = raised + ridges
         for ridge in ridges:  # rounding can make a singular H indefinite
             self.ridge = float(np.max(ridge))

@@ -78,6 +78,10 @@ class Manifold(ABC):
 
     point_shape: tuple[int, ...]
     dim: int
+    #: ``c`` when the metric is ``c`` times the ambient (Frobenius) inner product at every
+    #: point, :math:`\langle u, v\rangle_x = c\sum u v`; ``None`` when it depends on the
+    #: point.  Lets a power manifold take a solver's inner products in one ``vdot``.
+    ambient_metric: float | None = None
 
     # -- geometry a manifold must supply --------------------------------------
 

@@ -18,6 +18,8 @@ class Euclidean(Manifold):
     :math:`t w`.
     """
 
+    ambient_metric = 1.0
+
     def __init__(self, n: int = 3, *, shape: tuple[int, ...] | None = None):
         from ..validation import check_count
 

@@ -95,6 +95,8 @@ class Grassmann(Manifold):
     adjoint in closed form on it (no further SVD, see there).
     """
 
+    ambient_metric = 1.0
+
     def __init__(self, n: int, k: int):
         from ..validation import check_count
 

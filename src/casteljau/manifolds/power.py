@@ -36,6 +36,9 @@ class Power(Manifold):
         return self.base.log(x, y)
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
+        scale = self.base.ambient_metric
+        if scale is not None and np.shape(u) == np.shape(v) == self.point_shape:
+            return scale * np.vdot(u, v)  # one point of the power: a solver's inner product
         return np.sum(self.base.inner(x, u, v), axis=-1)
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:

@@ -194,6 +194,8 @@ class Rotations(Manifold):
     closed form on it: no logarithm, exponential or eigensolver in the backward pass.
     """
 
+    ambient_metric = 0.5
+
     def __init__(self, n: int = 3):
         from ..validation import check_count
 

@@ -34,6 +34,8 @@ class Sphere(Manifold):
     and raises ``ValueError`` there.
     """
 
+    ambient_metric = 1.0
+
     def __init__(self, n: int = 2):
         from ..validation import check_count
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from typing import Any, ClassVar
 
+import numpy as np
+
 from .base import _WolfeMethod
 from .evaluation import Array
 
@@ -70,16 +72,22 @@ class _LBFGS(_WolfeMethod):
                 step = self._steepest(x, f, g, gnorm, scale)
         if step is None:
             return None
-        # carry the memory to the new iterate and add the newest pair
-        move = self._transport
-        pairs = [(move(x, step, s), move(x, step, y)) for s, y, _ in self.pairs]
-        pairs.append((move(x, step, step.alpha * step.eta), step.gradient - move(x, step, g)))
-        self.pairs = []
-        for s, y in pairs[-int(self.memory) :]:
-            sy = self._inner(step.x, s, y)
-            ss, yy = self._inner(step.x, s, s), self._inner(step.x, y, y)
-            if yy > 0.0 and sy > _CURVATURE_COSINE * math.sqrt(ss * yy):
-                self.pairs.append((s, y, sy))
+        # carry the memory to the new iterate and add the newest pair: every vector in one
+        # batched transport (the manifold maps are batched over leading axes)
+        keep = self.pairs[max(0, len(self.pairs) + 1 - int(self.memory)) :]
+        vectors = [v for s, y, _ in keep for v in (s, y)] + [step.alpha * step.eta, g]
+        moved = self._transport(x, step, np.stack(vectors))
+        s_all = np.concatenate([moved[0:-2:2], moved[-2:-1]])
+        y_all = np.concatenate([moved[1:-2:2], (step.gradient - moved[-1])[None]])
+        sy, ss, yy = (
+            np.atleast_1d(self.M.inner(step.x, a, b))
+            for a, b in ((s_all, y_all), (s_all, s_all), (y_all, y_all))
+        )
+        self.pairs = [
+            (s_all[k], y_all[k], float(sy[k]))
+            for k in range(len(s_all))
+            if yy[k] > 0.0 and sy[k] > _CURVATURE_COSINE * math.sqrt(max(ss[k] * yy[k], 0.0))
+        ]
         if self.pairs:
             # γ = <s, y>/<y, P y> of the newest pair (1 on a quadratic with P = Hess⁻¹)
             _, y, sy = self.pairs[-1]
