@@ -7,16 +7,19 @@ with the same formulas (the reference that the tests compare the kernels with).
 
 Kernels compile on their first call, not at import.  :func:`kernel` (called from Python)
 and :func:`inner` (called from kernels only) mark a function; the first call of a marked
-function imports numba and makes every marked function of its module a
-``numba.njit(cache=True)`` dispatcher, which compiles on its own first call.  So
-``import casteljau`` does not import numba, and a process compiles only the kernels it
-calls.  Each kernel is called with one set of argument types (C-contiguous, writable float64
-arrays of fixed dimensions, from :func:`rows` and :func:`writable`, int64 integers and
-bools), so it compiles once; numba caches the machine code on disk (next to the package, or
-in the user's cache directory), and later processes load it instead of compiling it.  The
-wrappers that nothing calls are not built: no C callback for any (``no_cfunc_wrapper``), no
-Python entry point for :func:`inner` functions (``no_cpython_wrapper``); together they take
-a tenth of a kernel's compile time.
+function imports numba and makes every marked function of its module a numba dispatcher,
+which compiles on its own first call.  So ``import casteljau`` does not import numba, and a
+process compiles only the kernels it calls.  Each kernel is called with one set of argument
+types (C-contiguous, writable float64 arrays of fixed dimensions, from :func:`rows` and
+:func:`writable`, int64 integers and bools), so it compiles once.  Numba caches the machine
+code of each :func:`kernel` on disk (next to the package, or in the user's cache directory),
+and later processes load it instead of compiling it; an :func:`inner` function is not
+cached, since its callers' cached code contains it.  The wrappers that nothing calls are not
+built: no C callback for any (``no_cfunc_wrapper``), no Python entry point for
+:func:`inner` functions (``no_cpython_wrapper``); together they take a tenth of a kernel's
+compile time.  ``benchmarks/first_use.py`` measures first use with an empty cache: it is
+mostly compiling, about 0.1 s for the smallest kernel and 0.3–1 s for the larger ones, more
+for a kernel that allocates arrays (so the callers pass work arrays instead).
 """
 
 from __future__ import annotations
