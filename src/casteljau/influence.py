@@ -121,6 +121,10 @@ class Influence:
         self.natural = _is_natural_spline(model)
 
     @cached_property
+    def _natural(self) -> NaturalSplineLeverages:
+        return NaturalSplineLeverages(self.model.layout.knots, self.weights)
+
+    @cached_property
     def _windows(self) -> tuple[Array, Array]:
         """The rows of ``E`` as dense windows (for the banded path only)."""
         return _data_windows(self.model)
@@ -156,7 +160,7 @@ class Influence:
         used by the banded path only.
         """
         if self.natural:
-            return natural_spline_leverages(self.model.layout.knots, self.weights, lam)
+            return self._natural(lam)
         factor = self.factor(lam) if factor is None else factor
         return float(lam) * self.weights * self.quadratic_forms(factor)
 
@@ -188,55 +192,75 @@ def natural_spline_leverages(knots: Array, weights: Array, lam: float) -> Array:
 
     whose diagonal needs the entries of the inverse of the pentadiagonal
     :math:`R + \alpha Q^\top W^{-1}Q` inside its band (:func:`banded_inverse`, Hutchinson
-    & de Hoog 1985): :math:`O(n)`.
+    & de Hoog 1985): :math:`O(n)`.  (:class:`NaturalSplineLeverages` keeps what does not
+    depend on λ, for many λ.)
     """
-    h = np.diff(np.asarray(knots, dtype=float))
-    w = np.asarray(weights, dtype=float)
-    n = len(h) + 1
-    if n < 3:
-        return np.ones(n)
-    alpha = 1.0 / (2.0 * float(lam))
-    a, c = 1.0 / h[:-1], 1.0 / h[1:]  # column j (inner knot j + 1): rows j, j + 1, j + 2
-    b = -a - c
-    inv_w = 1.0 / w
-    band = np.zeros((3, n - 2))  # upper band of A = R + α Qᵀ W⁻¹ Q
-    band[2] = (h[:-1] + h[1:]) / 3.0 + alpha * (
-        a * a * inv_w[:-2] + b * b * inv_w[1:-1] + c * c * inv_w[2:]
-    )
-    band[1, 1:] = h[1:-1] / 6.0 + alpha * (
-        b[:-1] * a[1:] * inv_w[1:-2] + c[:-1] * b[1:] * inv_w[2:-1]
-    )
-    band[0, 2:] = alpha * c[:-2] * a[2:] * inv_w[2:-2]
-    # factored with unit diagonal (D A D, D = diag(A)^-1/2): the entries α/h² of very short
-    # segments would otherwise dwarf the others' digits
-    scale = 1.0 / np.sqrt(band[2])
-    band[2] = 1.0
-    band[1, 1:] *= scale[:-1] * scale[1:]
-    band[0, 2:] *= scale[:-2] * scale[2:]
-    Z = banded_inverse(cholesky_banded(band, lower=False, check_finite=False))
-    Z[2] *= scale * scale
-    Z[1, 1:] *= scale[:-1] * scale[1:]
-    Z[0, 2:] *= scale[:-2] * scale[2:]
+    return NaturalSplineLeverages(knots, weights)(lam)
 
-    # row r of Q has, in the columns r - 2, r - 1, r, the entries c[r-2], b[r-1], a[r]
-    # (zero outside 0 … n - 3); its quadratic form with A⁻¹ needs the band of A⁻¹ there
-    def padded(values, offset):  # values[j] for column j, at index j + offset, zero elsewhere
-        out = np.zeros(n + 2)
-        out[offset : offset + len(values)] = values
-        return out
 
-    c_r, b_r, a_r = padded(c, 2)[:n], padded(b, 1)[:n], padded(a, 0)[:n]
-    d = padded(Z[2], 2)  # (A⁻¹)[j, j] at index j + 2
-    e = padded(Z[1, 1:], 2)  # (A⁻¹)[j, j + 1]
-    f = padded(Z[0, 2:], 2)  # (A⁻¹)[j, j + 2]
-    r = np.arange(n)  # column r - 2 sits at index r of the padded arrays
-    quadratic = (
-        c_r * c_r * d[r]
-        + b_r * b_r * d[r + 1]
-        + a_r * a_r * d[r + 2]
-        + 2.0 * (c_r * b_r * e[r] + b_r * a_r * e[r + 1] + c_r * a_r * f[r])
-    )
-    return 1.0 - alpha * inv_w * quadratic
+class NaturalSplineLeverages:
+    """:func:`natural_spline_leverages` of one set of knots and weights, at any λ: the parts
+    that do not depend on λ (``R``, :math:`Q^\top W^{-1} Q`, the rows of ``Q``) computed once,
+    as a λ search evaluates many."""
+
+    def __init__(self, knots: Array, weights: Array):
+        h = np.diff(np.asarray(knots, dtype=float))
+        self.inv_w = inv_w = 1.0 / np.asarray(weights, dtype=float)
+        self.n = n = len(h) + 1
+        if n < 3:
+            return
+        a, c = 1.0 / h[:-1], 1.0 / h[1:]  # column j (inner knot j + 1): rows j, j + 1, j + 2
+        b = -a - c
+        # the upper bands of R and of Qᵀ W⁻¹ Q (A = R + α Qᵀ W⁻¹ Q)
+        self.r_band = np.zeros((3, n - 2))
+        self.r_band[2] = (h[:-1] + h[1:]) / 3.0
+        self.r_band[1, 1:] = h[1:-1] / 6.0
+        self.q_band = np.zeros((3, n - 2))
+        self.q_band[2] = a * a * inv_w[:-2] + b * b * inv_w[1:-1] + c * c * inv_w[2:]
+        self.q_band[1, 1:] = b[:-1] * a[1:] * inv_w[1:-2] + c[:-1] * b[1:] * inv_w[2:-1]
+        self.q_band[0, 2:] = c[:-2] * a[2:] * inv_w[2:-2]
+
+        # row r of Q has, in the columns r - 2, r - 1, r, the entries c[r-2], b[r-1], a[r]
+        # (zero outside 0 … n - 3); its quadratic form with A⁻¹ needs the band of A⁻¹ there
+        def padded(values, offset):  # values[j] for column j, at index j + offset
+            out = np.zeros(n + 2)
+            out[offset : offset + len(values)] = values
+            return out
+
+        c_r, b_r, a_r = padded(c, 2)[:n], padded(b, 1)[:n], padded(a, 0)[:n]
+        #: coefficients of (A⁻¹)[j, j] at j = r - 2, r - 1, r; of [j, j+1] at r - 2, r - 1;
+        #: of [j, j + 2] at r - 2
+        self.diagonal = (c_r * c_r, b_r * b_r, a_r * a_r)
+        self.off = (c_r * b_r, b_r * a_r, c_r * a_r)
+
+    def __call__(self, lam: float) -> Array:
+        n = self.n
+        if n < 3:
+            return np.ones(n)
+        alpha = 1.0 / (2.0 * float(lam))
+        band = self.r_band + alpha * self.q_band
+        # factored with unit diagonal (D A D, D = diag(A)^-1/2): the entries α/h² of very
+        # short segments would otherwise dwarf the others' digits
+        scale = 1.0 / np.sqrt(band[2])
+        band[2] = 1.0
+        band[1, 1:] *= scale[:-1] * scale[1:]
+        band[0, 2:] *= scale[:-2] * scale[2:]
+        Z = banded_inverse(cholesky_banded(band, lower=False, check_finite=False))
+        d = np.zeros(n + 2)  # (A⁻¹)[j, j] at index j + 2, zero outside
+        e = np.zeros(n + 2)  # (A⁻¹)[j, j + 1]
+        f = np.zeros(n + 2)  # (A⁻¹)[j, j + 2]
+        d[2:n] = Z[2] * scale * scale
+        e[2 : n - 1] = Z[1, 1:] * scale[:-1] * scale[1:]
+        f[2 : n - 2] = Z[0, 2:] * scale[:-2] * scale[2:]
+        cc, bb, aa = self.diagonal
+        cb, ba, ca = self.off
+        quadratic = (  # in this order: clustered times leave few digits to lose
+            cc * d[:n]
+            + bb * d[1 : n + 1]
+            + aa * d[2:]
+            + 2.0 * (cb * e[:n] + ba * e[1 : n + 1] + ca * f[:n])
+        )
+        return 1.0 - alpha * self.inv_w * quadratic
 
 
 def influence_trace(problem, lam: float | None = None) -> float:

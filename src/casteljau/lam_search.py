@@ -38,7 +38,9 @@ with :math:`P_\lambda` the banded inverse flat Hessian; the residuals are those 
 :math:`x(\lambda)`, the leverages those of :math:`H(\lambda)`.  On ℝⁿ that step is exact, so
 the criterion is too; on a manifold it is the criterion of the problem linearised at ``x``.
 Each λ costs one banded factorisation, one solve and one evaluation of the curve at the
-data times.
+data times -- with the default knots (a knot at every datum) only the exponential map at
+the junctions, which are the curve there; the whole predicted point is mapped only for the
+λ a pass chooses.
 
 The criterion is evaluated at :data:`GRID_PER_DECADE` values per decade over the whole
 admissible range -- from where :math:`\operatorname{tr}S` is within 0.05 of 2 (the straight
@@ -210,41 +212,55 @@ class _Criterion:
         if self.folds is not None:
             self.fold_grads = [p.gradient_parts(x, w)[1] for _, w, _ in self.fold_models]
 
-    def _predict(self, flat: FlatPreconditioner, lam: float, grad_data: Array) -> Array:
-        p, x = self.problem, self.at
-        step = flat.apply(p.base, x, self.grad_acc + lam * grad_data)
-        return p.manifold.exp(x, -step)
+    def _step(self, flat: FlatPreconditioner, lam: float, grad_data: Array) -> Array:
+        """The flat model's Newton step at λ from the linearisation point (a tangent vector
+        at every free point): the prediction is :meth:`point` of it."""
+        return -flat.apply(self.problem.base, self.at, self.grad_acc + lam * grad_data)
+
+    def point(self, step: Array) -> Array:
+        """The predicted free points :math:`\\exp_x(\\mathrm{step})` of a :meth:`_step`."""
+        return self.problem.manifold.exp(self.at, step)
+
+    def _residuals(self, step: Array) -> Array:
+        """The residuals at every input point of the prediction ``exp_x(step)``; with the
+        data on free points (:attr:`FittingProblem._data_rows`) only those are mapped."""
+        p, rows = self.problem, self.problem._data_rows
+        if rows is None:
+            return p._residuals_unchecked(self.point(step))
+        at = p.base.exp(self.at[rows], step[rows])
+        return p.base.dist(at[p.input_index], p.input_data)
 
     def trace(self, lam: float) -> float:
         return self.influence.trace(lam)
 
     def __call__(self, lam: float) -> tuple[float, float, Array]:
-        """``(score, tr S, predicted x)`` at λ; the score is ∞ where the prediction leaves
-        the domain (a Newton step far out on a non-compact manifold)."""
+        """``(score, tr S, step)`` at λ, the prediction being :meth:`point` of the step; the
+        score is ∞ where the prediction leaves the domain (a Newton step far out on a
+        non-compact manifold)."""
         with np.errstate(over="ignore", invalid="ignore"):
             try:
-                score, trace, x_lam = self._evaluate(lam)
+                score, trace, step = self._evaluate(lam)
             except (ValueError, np.linalg.LinAlgError):
-                return np.inf, np.nan, self.at
-        return (score if np.isfinite(score) else np.inf), trace, x_lam
+                return np.inf, np.nan, np.zeros_like(self.at)
+        return (score if np.isfinite(score) else np.inf), trace, step
 
     def _evaluate(self, lam: float) -> tuple[float, float, Array]:
         p = self.problem
         flat = FlatPreconditioner(p.flat_model, lam)
         leverage = self.influence.leverages(lam, flat.factor)
         trace = float(np.sum(leverage))
-        x_lam = self._predict(flat, lam, self.grad_data)
+        step = self._step(flat, lam, self.grad_data)
         if self.folds is None:
-            return self._score(lam, leverage, p._residuals_unchecked(x_lam)), trace, x_lam
+            return self._score(lam, leverage, self._residuals(step)), trace, step
         w = self.input_weights
         err, weight = 0.0, 0.0
         for (held, _, model), grad_data in zip(self.fold_models, self.fold_grads, strict=True):
-            x_fold = self._predict(FlatPreconditioner(model, lam), lam, grad_data)
+            fold_step = self._step(FlatPreconditioner(model, lam), lam, grad_data)
             members = np.isin(p.input_index, held)
-            r = p._residuals_unchecked(x_fold)[members]
+            r = self._residuals(fold_step)[members]
             err += float(np.sum(w[members] * r**2))
             weight += float(np.sum(w[members]))
-        return err / max(weight, 1e-300), trace, x_lam
+        return err / max(weight, 1e-300), trace, step
 
     def actual(self, result: FitResult) -> float:
         """The criterion at a fit itself: its own residuals (k-fold: the flat model's
@@ -315,7 +331,7 @@ def _folds(m: int, folds: int, random_state: int | None) -> list[Array]:
 def _search(criterion: _Criterion, lo: float, hi: float, current: float | None = None):
     """One pass over the admissible range: grid, then Brent around the best grid value.
 
-    Returns ``(best, tried)`` with ``tried`` the ``(s, score, tr S, x(λ))`` of every λ
+    Returns ``(best, tried)`` with ``tried`` the ``(s, score, tr S, step)`` of every λ
     evaluated (in decades ``s`` of λ/λ₀) and ``best`` the entry of the lowest score; the
     decade ``current`` (the last fit's) is evaluated too, and kept as the best where no
     other scores lower by more than the criterion's rounding (:data:`SCORE_TIES`).
@@ -323,8 +339,8 @@ def _search(criterion: _Criterion, lo: float, hi: float, current: float | None =
     tried: list[tuple[float, float, float, Array]] = []
 
     def score(s: float) -> float:
-        value, trace, x_lam = criterion(criterion.scale * 10.0**s)
-        tried.append((s, value, trace, x_lam))
+        value, trace, step = criterion(criterion.scale * 10.0**s)
+        tried.append((s, value, trace, step))
         return value
 
     count = max(2, int(np.ceil((hi - lo) * GRID_PER_DECADE)) + 1)
@@ -389,7 +405,7 @@ def select_lam(
         best, tried = _search(criterion, lo, hi, current)
         if fitted:  # linearised at the last fit, this pass evaluated its λ too
             fitted[-1][2] = tried
-        s, x_pred = best[0], best[3]
+        s, x_pred = best[0], criterion.point(best[3])
         lam = criterion.scale * 10.0**s
         choices.append(lam)
         confirmed = result is not None and abs(np.log10(lam / result.lam)) < LAM_TOLERANCE

@@ -299,6 +299,20 @@ class FittingProblem:
         return np.flatnonzero(~on_knot), knot, segment[knot], slot
 
     @cached_property
+    def _data_rows(self) -> Array | None:
+        """The free point that is the curve at each datum, when every datum sits on a knot
+        whose control point is free (fitting with knots at the data times, the default:
+        the junctions), else ``None``.  The residuals of any free points are then the
+        distances of those rows to the data, without the C¹ map or any tree."""
+        tree, _, segment, slot = self._on_knot
+        if self.interpolation or len(tree) > self.n_acceleration:
+            return None
+        rows = self.layout.source[segment, slot]
+        if np.any(rows < 0) or np.any(rows >= self.layout.n_free):
+            return None
+        return rows
+
+    @cached_property
     def _segment_sum(self):
         """The sparse map that sums per-evaluation cotangents into segments (built when the
         level-by-level backward pass first needs it: compiled trees sum as they go)."""
