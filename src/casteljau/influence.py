@@ -29,12 +29,11 @@ from functools import cached_property
 
 import numpy as np
 from scipy import sparse
-from scipy.linalg import cholesky_banded
 
 from .bernstein import bernstein
 from .manifolds._compiled import kernel, writable
 from .manifolds.base import Array
-from .preconditioner import FlatModel, FlatPreconditioner
+from .preconditioner import FlatModel, FlatPreconditioner, banded_cholesky
 
 
 def _selected_inverse(factor: Array, out: Array) -> None:  # pragma: no cover - compiled
@@ -245,7 +244,7 @@ class NaturalSplineLeverages:
         band[2] = 1.0
         band[1, 1:] *= scale[:-1] * scale[1:]
         band[0, 2:] *= scale[:-2] * scale[2:]
-        Z = banded_inverse(cholesky_banded(band, lower=False, check_finite=False))
+        Z = banded_inverse(banded_cholesky(band))
         d = np.zeros(n + 2)  # (A⁻¹)[j, j] at index j + 2, zero outside
         e = np.zeros(n + 2)  # (A⁻¹)[j, j + 1]
         f = np.zeros(n + 2)  # (A⁻¹)[j, j + 2]

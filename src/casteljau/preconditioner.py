@@ -21,7 +21,7 @@ Every factor is sparse: a sample or datum touches the ``K + 1`` control points o
 segment, a stencil three points of one segment (of a few neighbouring ones on the paper's
 grid).  So ``H`` is *banded* whenever
 ``L`` is local: it is summed block by block (one small Gram matrix per segment, carried
-through ``L``), stored as a band and factored once (``scipy.linalg.cholesky_banded``),
+through ``L``), stored as a band and factored once (LAPACK's ``pbtrf``, :func:`banded_cholesky`),
 in :math:`O(n + N)` time and memory for ``n`` segments and ``N`` samples, without ever
 evaluating the layout on unit vectors.
 
@@ -75,7 +75,8 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import sparse
-from scipy.linalg import LinAlgError, cho_solve_banded, cholesky_banded
+from scipy.linalg import LinAlgError
+from scipy.linalg.lapack import dpbtrf, dpbtrs
 from scipy.sparse.linalg import LinearOperator, splu
 
 from .bernstein import bernstein
@@ -87,6 +88,25 @@ from .manifolds.product import Product
 
 #: The ridge added to ``H``, relative to its mean diagonal.
 RIDGE = 1e-10
+
+
+def banded_cholesky(band: Array) -> Array:
+    """The upper Cholesky factor of a symmetric positive definite matrix in upper band
+    storage: LAPACK's ``pbtrf``, as ``scipy.linalg.cholesky_banded`` calls it, without that
+    function's per-call wrapping (a λ search factors hundreds of small bands).
+    ``LinAlgError`` where the matrix is not positive definite."""
+    factor, info = dpbtrf(band, lower=0)
+    if info != 0:
+        raise LinAlgError(f"banded matrix not positive definite (LAPACK pbtrf info {info})")
+    return factor
+
+
+def banded_solve(factor: Array, b: Array) -> Array:
+    """:math:`(U^\top U)^{-1} b` for the factor ``U`` of :func:`banded_cholesky` (``pbtrs``)."""
+    x, info = dpbtrs(factor, b, lower=0)
+    if info != 0:
+        raise LinAlgError(f"banded solve failed (LAPACK pbtrs info {info})")
+    return x
 
 
 def flat_layout(layout: C1Layout) -> tuple[Array, Array, sparse.csr_matrix | None]:
@@ -421,7 +441,7 @@ class FlatPreconditioner:
         # the mean diagonal of H_y (= H for K >= 3).  Ridges are built only when needed.
         if model.definite(lam):
             try:
-                self.factor = cholesky_banded(band, lower=False, check_finite=False)
+                self.factor = banded_cholesky(band)
                 self.ridge = 0.0
                 return
             except LinAlgError:
@@ -443,7 +463,7 @@ class FlatPreconditioner:
             shifted = band.copy()
             shifted[band.shape[0] - ridge.shape[0] :] += ridge
             try:
-                self.factor = cholesky_banded(shifted, lower=False, check_finite=False)
+                self.factor = banded_cholesky(shifted)
                 break
             except LinAlgError:
                 continue
@@ -493,7 +513,7 @@ class FlatPreconditioner:
         M = self.coordinates
         if M is not None:
             flat = M.T @ flat
-        out = cho_solve_banded((self.factor, False), flat, check_finite=False)
+        out = banded_solve(self.factor, flat)
         if M is not None:
             out = M @ out
         return out.reshape(b.shape)

@@ -47,8 +47,9 @@ class Sphere(Manifold):
         x = np.asarray(x, dtype=float)
         v = np.asarray(v, dtype=float)
         d = np.sqrt(_dot(v, v))[..., None]
-        # sin(d)/d, with its limit 1 at d = 0
-        sinc = np.sinc(d / np.pi)
+        # sin(d)/d, with its limit 1 at d = 0 (np.sinc costs more than the rest of exp)
+        positive = d > 0.0
+        sinc = np.where(positive, np.sin(d) / np.where(positive, d, 1.0), 1.0)
         y = np.cos(d) * x + sinc * v
         # one renormalisation keeps long descents on the sphere to rounding error
         return y / np.sqrt(_dot(y, y))[..., None]
