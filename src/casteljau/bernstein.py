@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.special import comb
 
 Array = np.ndarray
 
@@ -17,4 +18,5 @@ def bernstein(degree: int, u: ArrayLike) -> Array:
     for j in range(1, degree + 1):  # products, not float powers
         powers[:, j] = powers[:, j - 1] * u
         co_powers[:, degree - j] = co_powers[:, degree - j + 1] * (1.0 - u)
-    return comb(degree, np.arange(degree + 1)) * powers * co_powers
+    binomial = np.array([math.comb(degree, j) for j in range(degree + 1)], dtype=float)
+    return binomial * powers * co_powers

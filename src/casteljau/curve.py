@@ -430,11 +430,18 @@ class C1Layout:
         self.source = source
         self.junction_index = junction
         self.stored = source >= 0
+        self._gather = np.where(self.stored, source, 0)  # every slot's point (C¹ ones: any)
+        # the adjoint's sum of slot gradients into points (junctions sit in two slots)
+        slots = np.flatnonzero(self.stored.ravel())
+        self._scatter = sparse.csr_matrix(
+            (np.ones(len(slots)), (source.ravel()[slots], slots)),
+            shape=(self.n_free + n + 1, n * (K + 1)),
+        )[: self.n_free]
 
     def control_points(self, manifold: Manifold, free: Array, junctions: Array | None) -> Array:
         """All control points ``(n, K+1, *point_shape)`` from the free ones (and junctions)."""
         points = free if junctions is None else np.concatenate([free, junctions])
-        control = points[np.where(self.stored, self.source, 0)]
+        control = points[self._gather]
         if self.n_segments > 1:
             K, tau = self.degree, self.extrapolation
             if K >= 3:  # b_i^- are free: all junctions at once
@@ -472,9 +479,8 @@ class C1Layout:
                     )
                     grad[i - 1, 1] += manifold.to_tangent(control[i - 1, 1], w_minus)
                     grad[i, 0] += manifold.to_tangent(control[i, 0], w_p)
-        total = np.zeros((self.n_free + self.n_segments + 1, *grad.shape[2:]))
-        np.add.at(total, self.source[self.stored], grad[self.stored])
-        return total[: self.n_free]
+        flat = grad.reshape(self._scatter.shape[1], -1)
+        return (self._scatter @ flat).reshape(self.n_free, *grad.shape[2:])
 
     def free_points(self, control: Array) -> Array:
         """The free points among all control points (inverse of :meth:`control_points`)."""

@@ -70,7 +70,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from .influence import Influence
 from .manifolds.base import Array
@@ -336,6 +335,8 @@ def _search(criterion: _Criterion, lo: float, hi: float, current: float | None =
     decade ``current`` (the last fit's) is evaluated too, and kept as the best where no
     other scores lower by more than the criterion's rounding (:data:`SCORE_TIES`).
     """
+    from scipy.optimize import minimize_scalar  # here: it imports much of scipy
+
     tried: list[tuple[float, float, float, Array]] = []
 
     def score(s: float) -> float:

@@ -206,15 +206,13 @@ def _second_difference_rows(segment: Array, u: Array, rule, degree: int) -> tupl
 
 def _blocks_to_band(index: Array, weight: Array, starts: Array, blocks: Array, n_y: int) -> Array:
     """Blocks on the control values ``v`` carried to ``y`` and summed, in upper band storage."""
-    if ENABLED:  # one compiled pass (for a small problem, the dozens of NumPy calls below
+    if ENABLED:  # compiled passes (for a small problem, the dozens of NumPy calls below
         # cost more than all its arithmetic); the NumPy path is the reference
-        return _accumulate_band(
-            np.ascontiguousarray(index, dtype=np.int64),
-            writable(weight),
-            np.ascontiguousarray(starts, dtype=np.int64),
-            writable(blocks),
-            int(n_y),
-        )
+        index, weight = writable(index, np.int64), writable(weight)
+        starts, blocks = writable(starts, np.int64), writable(blocks)
+        band = np.zeros((_band_width(index, weight, starts, blocks.shape[1]) + 1, n_y))
+        _accumulate_band(index, weight, starts, blocks, band)
+        return band
     return _blocks_to_band_numpy(index, weight, starts, blocks, n_y)
 
 
@@ -232,20 +230,11 @@ def _blocks_to_band_numpy(
     return np.bincount(flat, values.ravel(), (bandwidth + 1) * n_y).reshape(bandwidth + 1, n_y)
 
 
-def _accumulate_band(
-    index: Array, weight: Array, starts: Array, blocks: Array, n_y: int
-) -> Array:  # pragma: no cover - compiled
-    r""":math:`\sum_b L_b^\top B_b L_b` in upper band storage, entry by entry (compiled).
-
-    Block ``b`` sits on the control values ``v[starts[b] : starts[b] + W]``; value ``a`` is
-    ``Σ_c weight[a, c] · y[index[a, c]]`` (values past the end, or of weight 0, are none).
-    First the bandwidth (the widest span of coordinates a block touches), then every
-    product ``weight · B · weight`` with its coordinates ``i ≤ j`` added to ``H[i, j]``.
-    """
-    count, width = blocks.shape[0], blocks.shape[1]
-    n_v = index.shape[0]
+def _band_width(index: Array, weight: Array, starts: Array, width: int) -> int:  # pragma: no cover
+    """The widest span of coordinates ``y`` that one block's values touch (compiled)."""
+    n_v, n_y = index.shape[0], 1 << 62
     bandwidth = 0
-    for b in range(count):
+    for b in range(starts.shape[0]):
         lo, hi = n_y, -1
         for r in range(width):
             a = starts[b] + r
@@ -253,11 +242,27 @@ def _accumulate_band(
                 break
             for c in range(2):
                 if weight[a, c] != 0.0:
-                    lo = min(lo, index[a, c])
-                    hi = max(hi, index[a, c])
-        if hi >= 0:
-            bandwidth = max(bandwidth, hi - lo)
-    band = np.zeros((bandwidth + 1, n_y))
+                    i = index[a, c]
+                    if i < lo:
+                        lo = i
+                    if i > hi:
+                        hi = i
+        if hi - lo > bandwidth:
+            bandwidth = hi - lo
+    return bandwidth
+
+
+def _accumulate_band(
+    index: Array, weight: Array, starts: Array, blocks: Array, band: Array
+) -> None:  # pragma: no cover - compiled
+    r"""Add :math:`\sum_b L_b^\top B_b L_b` to ``band`` (upper band storage), entry by entry.
+
+    Block ``b`` sits on the control values ``v[starts[b] : starts[b] + W]``; value ``a`` is
+    ``Σ_c weight[a, c] · y[index[a, c]]`` (values past the end, or of weight 0, are none);
+    every product ``weight · B · weight`` with its coordinates ``i ≤ j`` goes to ``H[i, j]``.
+    """
+    count, width = blocks.shape[0], blocks.shape[1]
+    n_v, bandwidth = index.shape[0], band.shape[0] - 1
     for b in range(count):
         for r in range(width):
             a = starts[b] + r
@@ -277,9 +282,9 @@ def _accumulate_band(
                         j = index[a2, d]
                         if w_b != 0.0 and i <= j:
                             band[bandwidth + i - j, j] += w_a * w_b * blocks[b, r, q]
-    return band
 
 
+_band_width = kernel(_band_width)
 _accumulate_band = kernel(_accumulate_band)
 
 
