@@ -209,6 +209,93 @@ def test_bad_times(t, message):
         to_float_times(t)
 
 
+def _one_by_one(strings):
+    from casteljau.convert import _parse_one
+
+    return np.array([_parse_one(v, i) for i, v in enumerate(strings)], dtype="datetime64[ns]")
+
+
+def test_many_strings_are_read_at_once_to_the_values_of_one_by_one():
+    """Past a hundred strings pandas reads the common ISO forms in one call; every other
+    form still goes through the parser of one string: the same values either way."""
+    rng = np.random.default_rng(3)
+    stamps = np.datetime64("2015-08-20T00:00") + rng.integers(0, 10**9, 400) * np.timedelta64(
+        1, "ms"
+    )
+    forms = [
+        lambda s: str(s),  # 2015-08-20T01:02:03.456
+        lambda s: str(s.astype("datetime64[s]")).replace("T", " "),
+        lambda s: str(s.astype("datetime64[m]")) + "Z",
+        lambda s: str(s.astype("datetime64[us]")) + "+05:30",
+        lambda s: str(s.astype("datetime64[D]")),
+        lambda s: str(s.astype("datetime64[h]")),  # 2015-08-20T01: one by one
+        lambda s: " " + str(s.astype("datetime64[s]")) + " ",  # spaces: one by one
+        lambda s: str(s.astype("datetime64[s]")).replace("-", "").replace(":", ""),  # basic
+    ]
+    strings = np.array([forms[k % len(forms)](s) for k, s in enumerate(stamps)], dtype=object)
+    times, axis = to_float_times(strings, "s")
+    want = _one_by_one(strings)
+    np.testing.assert_array_equal(axis.to_datetime(times), want)
+    np.testing.assert_array_equal(times, (want - want[0]).astype(np.int64) / 1e9)
+
+
+@pytest.mark.parametrize(
+    ("row", "value", "message"),
+    [
+        (250, "yesterday", r"times: row 250: cannot parse 'yesterday' as an ISO-8601"),
+        (7, None, r"times: row 7 is missing"),
+        (99, "today", r"times: row 99: cannot parse 'today'"),  # no ISO-8601 (pandas reads it)
+        (3, "1500-01-01", r"times: row 3: '1500-01-01' is outside 1677-09-22 to 2262-04-11"),
+    ],
+)
+def test_a_bad_time_among_many_is_named_by_its_row(row, value, message):
+    strings = [str(np.datetime64("2015-08-20T00:00") + np.timedelta64(k, "h")) for k in range(300)]
+    strings[row] = value
+    with pytest.raises(ValueError, match=message):
+        to_float_times(np.array(strings, dtype=object))
+    if value is not None:  # a NumPy string array, read by NumPy: the same refusal
+        with pytest.raises(ValueError, match=message.replace("'", ".")):
+            to_float_times(np.array(strings))
+
+
+def test_times_outside_what_nanoseconds_hold_are_refused_not_wrapped():
+    """datetime64[ns] holds 1677-09-22 to 2262-04-11; later years used to wrap around."""
+    for t, message in [
+        ([dt.datetime(1200, 1, 1), dt.datetime(2015, 1, 1)], r"row 0: datetime.datetime\(1200"),
+        (np.array(["2015-01-01", "3000-01-01"], dtype="datetime64[D]"), r"row 1: 3000-01-01"),
+        (["2015-01-01", "2263-01-01T00:00"], r"row 1: '2263-01-01T00:00' is outside"),
+    ]:
+        with pytest.raises(ValueError, match=message):
+            to_float_times(t)
+    times, _ = to_float_times(np.array(["1678-01-01", "1900-01-01"], dtype="datetime64[D]"))
+    assert times[1] == pytest.approx(222 * 365.2425 * 24, rel=1e-4)
+    with pytest.raises(ValueError, match=r"row 1: 2262-01-01.* more than 292 years from 1678"):
+        to_float_times(np.array(["1678-01-01", "2262-01-01"], dtype="datetime64[D]"))
+
+
+def test_longitude_conventions_of_many_tracks_are_those_of_each():
+    from casteljau.convert import longitude_conventions
+
+    rng = np.random.default_rng(5)
+    tracks = [
+        [10.0, 20.0],  # in both ranges, away from 0/360: "180"
+        [100.0, 170.0],  # in both, mean > 90: "360"
+        [-10.0, 5.0],
+        [350.0, 359.9],
+        [170.0, 190.0],
+        [-170.0, -190.0],  # unwrapped, no jump: a reference
+        [179.0, -179.0],  # wrapped in (-180, 180]
+        [80.0, 100.0],  # mean exactly 90
+        [-1e-300, 1e-300, 0.0],
+        [370.0, 10.0],  # a jump, mean > 0
+    ] + [list(rng.uniform(-400, 400, rng.integers(1, 30))) for _ in range(200)]
+    lon = np.concatenate(tracks)
+    starts = np.cumsum([0] + [len(t) for t in tracks])
+    got = longitude_conventions(lon, starts)
+    assert got == [longitude_convention(t) for t in tracks]
+    assert longitude_conventions(np.zeros(0), [0, 0]) == ["180"]
+
+
 def test_bad_unit():
     with pytest.raises(ValueError, match="unknown time unit 'fortnight'"):
         to_float_times(STAMPS, unit="fortnight")

@@ -2,7 +2,8 @@ r"""Conversions between the formats users have and the arrays the core works on.
 
 * Longitude/latitude (degrees or radians, latitude or colatitude) ↔ unit vectors on
   :math:`\mathbb S^2`: :func:`lonlat_to_sphere`, :func:`sphere_to_lonlat`, and
-  :func:`longitude_convention` to give results back in the input's convention.
+  :func:`longitude_convention` (:func:`longitude_conventions` for many tracks) to give
+  results back in the input's convention.
 * Datetimes ↔ float times: :func:`to_float_times` and :class:`TimeAxis` (a unit and an
   origin).  ``numpy.datetime64``, Python ``datetime``, ISO-8601 strings and pandas
   ``Timestamp`` / ``DatetimeIndex`` / datetime ``Series`` are accepted; numbers pass
@@ -16,12 +17,14 @@ r"""Conversions between the formats users have and the arrays the core works on.
 * :func:`prepare_inputs`: all of the above for ``fit`` / ``interpolate``.
 
 Every conversion is exact to rounding both ways.  pandas is imported only when a
-pandas object is passed.
+pandas object is passed; once it is loaded, many ISO-8601 strings are read in one
+pandas call (to exactly the values of reading them one by one).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import sys
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -38,6 +41,7 @@ __all__ = [
     "as_manifold_points",
     "curve_times",
     "longitude_convention",
+    "longitude_conventions",
     "lonlat_to_sphere",
     "matrices_to_quaternions",
     "matrices_to_rotation",
@@ -133,6 +137,45 @@ def longitude_convention(lon: ArrayLike, degrees: bool = True) -> str | float:
     if jumps:  # wrapped, in neither range: the closer one
         return "360" if np.mean(lon) > 0 else "180"
     return float(lon[0])
+
+
+def longitude_conventions(lon: ArrayLike, starts: ArrayLike, degrees: bool = True) -> list:
+    """:func:`longitude_convention` of many tracks at once, track ``k`` being
+    ``lon[starts[k]:starts[k + 1]]`` (finite, at least one longitude each).
+
+    The same answers as one call per track: the tests of the ranges and the jumps are
+    exact, and a track whose mean lies within rounding of a boundary (where a sum in
+    another order could fall on the other side) gets its mean as ``numpy.mean`` has it.
+    """
+    lon = np.asarray(lon, dtype=float)
+    starts = np.asarray(starts)
+    if lon.size == 0:
+        return ["180"] * max(len(starts) - 1, 0)
+    half = 180.0 if degrees else np.pi
+    first, count = starts[:-1], np.diff(starts)
+    in_360 = np.logical_and.reduceat((lon >= 0) & (lon < 2 * half), first)
+    in_180 = np.logical_and.reduceat((lon > -half) & (lon <= half), first)
+    step = np.zeros(len(lon), dtype=bool)
+    step[1:] = np.abs(np.diff(lon)) > half
+    step[first] = False  # no jump between two tracks
+    jumps = np.logical_or.reduceat(step, first)
+    mean = np.add.reduceat(lon, first) / count
+    for boundary in (half / 2, 0.0):
+        for k in np.flatnonzero(np.abs(mean - boundary) <= 1e-9 * half):
+            mean[k] = np.mean(lon[starts[k] : starts[k + 1]])
+    out: list = []
+    for k in range(len(first)):
+        if in_360[k] and in_180[k]:
+            out.append("360" if mean[k] > half / 2 else "180")
+        elif in_360[k]:
+            out.append("360")
+        elif in_180[k]:
+            out.append("180")
+        elif jumps[k]:
+            out.append("360" if mean[k] > 0 else "180")
+        else:
+            out.append(float(lon[first[k]]))
+    return out
 
 
 def sphere_to_lonlat(
@@ -274,6 +317,26 @@ def _utc_naive(value: _dt.datetime) -> _dt.datetime:
     return value
 
 
+#: The first and last microsecond that ``datetime64[ns]`` holds (1677-09-21 to 2262-04-11):
+#: later or earlier times would wrap around silently when converted to nanoseconds.
+_NS_FIRST_US = np.datetime64(-(2**63 // 1000) + 1, "us")
+_NS_LAST_US = np.datetime64((2**63 - 1) // 1000, "us")
+_NS_RANGE = "1677-09-22 to 2262-04-11, the dates that datetime64[ns] holds"
+
+
+def _outside_ns(stamps: Array) -> Array:
+    """Where ``datetime64`` values of a unit coarser than ns lie outside ``datetime64[ns]``."""
+    us = stamps.astype("datetime64[us]")
+    return (us < _NS_FIRST_US) | (us > _NS_LAST_US)  # NaT compares False
+
+
+def _to_ns(stamp: np.datetime64, value: Any, row: int) -> np.datetime64:
+    if _outside_ns(np.asarray(stamp)):
+        shown = repr(str(value)) if isinstance(value, str) else repr(value)
+        raise ValueError(f"times: row {row}: {shown} is outside {_NS_RANGE}")
+    return stamp.astype("datetime64[ns]")
+
+
 def _parse_one(value: Any, row: int) -> np.datetime64:
     """One datetime-like object to ``datetime64[ns]`` (aware times converted to UTC)."""
     if value is None or (isinstance(value, float) and np.isnan(value)):
@@ -283,11 +346,11 @@ def _parse_one(value: Any, row: int) -> np.datetime64:
     if isinstance(value, np.datetime64):
         if np.isnat(value):
             raise ValueError(f"times: row {row} is missing (NaT)")
-        return value.astype("datetime64[ns]")
+        return _to_ns(value, value, row)
     if isinstance(value, _dt.datetime):
-        return np.datetime64(_utc_naive(value), "ns")
+        return _to_ns(np.datetime64(_utc_naive(value), "us"), value, row)
     if isinstance(value, _dt.date):
-        return np.datetime64(value, "ns")
+        return _to_ns(np.datetime64(value, "D"), value, row)
     if isinstance(value, (str, bytes)):
         text = value.decode() if isinstance(value, bytes) else value
         text = text.strip()
@@ -299,7 +362,7 @@ def _parse_one(value: Any, row: int) -> np.datetime64:
             raise ValueError(
                 f"times: row {row}: cannot parse {str(value)!r} as an ISO-8601 date/time"
             ) from None
-        return np.datetime64(_utc_naive(parsed), "ns")
+        return _to_ns(np.datetime64(_utc_naive(parsed), "us"), value, row)
     raise ValueError(f"times: row {row}: {value!r} is not a date/time")
 
 
@@ -312,13 +375,10 @@ def _datetimes(t: Any) -> Array | None:
     arr = np.asarray(t) if not isinstance(t, np.ndarray) else t
     kind = arr.dtype.kind
     if kind == "M":
-        out = arr.astype("datetime64[ns]")
+        out = _datetime64_ns(arr)
     elif kind in "US":
-        try:  # fast path: naive ISO strings
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")
-                out = arr.astype("datetime64[ns]")
-        except (ValueError, UserWarning, DeprecationWarning):
+        out = _numpy_strings(arr)
+        if out is None:
             out = _parse_objects(arr)
     elif kind == "O":
         flat = arr.ravel()
@@ -334,11 +394,91 @@ def _datetimes(t: Any) -> Array | None:
     return out
 
 
+def _datetime64_ns(arr: Array) -> Array:
+    """``datetime64`` of any unit as ``datetime64[ns]``, refusing what does not fit."""
+    unit = np.datetime_data(arr.dtype)[0]
+    if unit in ("ns", "ps", "fs", "as"):
+        return arr.astype("datetime64[ns]")
+    outside = _outside_ns(arr)
+    if np.any(outside):
+        i = _first_bad(outside)
+        raise ValueError(f"times: row {i}: {arr.ravel()[i]} is outside {_NS_RANGE}")
+    return arr.astype("datetime64[ns]")
+
+
+def _numpy_strings(arr: Array) -> Array | None:
+    """NumPy's reading of an array of naive ISO strings, or ``None`` where the one-by-one
+    parser must decide: time zones, NumPy's words ``now`` and ``today`` (no ISO-8601),
+    times outside ``datetime64[ns]``."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            out = arr.astype("datetime64")  # the unit the strings need
+    except (ValueError, UserWarning, DeprecationWarning):
+        return None
+    short = np.char.str_len(arr) <= 7
+    if np.any(short):
+        words = np.char.lower(np.char.strip(arr[short].astype(str)))
+        if np.any((words == "now") | (words == "today")):
+            return None
+    if np.datetime_data(out.dtype)[0] not in ("ns", "ps", "fs", "as") and np.any(_outside_ns(out)):
+        return None
+    return out.astype("datetime64[ns]")
+
+
+#: The ISO-8601 forms that pandas reads, many strings in one call, to exactly the value that
+#: the parser of one string (``datetime.fromisoformat``, on every supported Python) gives: a
+#: date, optionally a time to the minute, second, millisecond or microsecond after "T" or a
+#: space, then optionally "Z" or a UTC offset ``±HH:MM``.  Other strings go one by one.
+_ISO_COMMON = (
+    r"\d{4}-\d{2}-\d{2}(?:[T ]\d{2}:\d{2}(?::\d{2}(?:\.\d{3}|\.\d{6})?)?(?:Z|[+-]\d{2}:\d{2})?)?"
+)
+
+#: Below this many values one pandas call costs more than reading them one by one.
+_VECTORISED_FROM = 128
+
+
+def _parse_strings(flat: Array) -> Array:
+    """``datetime64[ns]`` of the common ISO-8601 strings of ``flat`` (one object array), read
+    by pandas in one call; NaT for every other entry (and for all of them without pandas
+    or for a short array).  pandas is used only if it is imported already."""
+    out = np.full(len(flat), np.datetime64("NaT", "ns"))
+    pd = sys.modules.get("pandas")
+    if pd is None or len(flat) < _VECTORISED_FROM:
+        return out
+    strings = pd.api.types.infer_dtype(flat, skipna=True) == "string"
+    series = pd.Series(flat, dtype="str" if strings else object, copy=False)  # "str": faster
+    common = series.str.fullmatch(_ISO_COMMON).to_numpy(dtype=bool, na_value=False)
+    if not np.any(common):
+        return out
+    parsed = pd.to_datetime(series[common], format="ISO8601", utc=True, errors="coerce")
+    stamps = parsed.dt.tz_convert(None).to_numpy()  # pandas' own unit: no wrap-around yet
+    if np.datetime_data(stamps.dtype)[0] != "ns":
+        stamps = np.where(_outside_ns(stamps), np.datetime64("NaT"), stamps)
+    out[common] = stamps.astype("datetime64[ns]")
+    return out
+
+
+def _read_objects(flat: Array) -> Array:
+    """``datetime64[ns]`` of a 1-d object array, NaT where an entry is missing or is not a
+    date/time (:func:`_parse_one` says why): common ISO strings read in one pandas call,
+    the others one by one."""
+    out = _parse_strings(flat)
+    for i in np.flatnonzero(np.isnat(out)):
+        try:
+            out[i] = _parse_one(flat[i], int(i))
+        except ValueError:
+            pass
+    return out
+
+
 def _parse_objects(arr: Array) -> Array:
+    """:func:`_read_objects` of any shape, raising for the first entry that is no date/time."""
     flat = arr.ravel()
-    return np.array([_parse_one(v, i) for i, v in enumerate(flat)], dtype="datetime64[ns]").reshape(
-        arr.shape
-    )
+    out = _read_objects(flat)
+    for i in np.flatnonzero(np.isnat(out)):
+        _parse_one(flat[i], int(i))  # raises, unless the entry is a NaT itself
+    return out.reshape(arr.shape)
 
 
 def _timedeltas(t: Any) -> Array | None:
@@ -398,6 +538,14 @@ class TimeAxis:
                     "(the curve was fitted with numeric times)"
                 )
             delta = stamps - self.origin
+            # 2**63 ns are 292 years: a difference beyond wraps around (its sign flips)
+            wrapped = (stamps > self.origin) != (delta > np.timedelta64(0, "ns"))
+            if np.any(wrapped):
+                i = _first_bad(wrapped)
+                raise ValueError(
+                    f"times: row {i}: {np.ravel(stamps)[i]} is more than 292 years from "
+                    f"{self.origin}, further than nanosecond differences reach"
+                )
         return delta.astype(np.int64) / self.nanoseconds
 
     def to_datetime(self, t: ArrayLike) -> Array:
