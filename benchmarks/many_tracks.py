@@ -2,23 +2,26 @@
 on every core, and on a Dask LocalCluster of 1 and 2 workers.
 
 Run: ``python benchmarks/many_tracks.py [--file PATH] [--synthetic 10000] [--so3 500]
-[--limit N] [--batch-size 64] [--skip-dask] [--skip-loop]``.
+[--limit N] [--lam 10] [--batch-size 64] [--repeats 3] [--skip-dask] [--skip-loop]``.
 
 Data sets:
 
 * the IBTrACS tracks with at least 2 fixes (``../shared/data/ibtracs_wmo_1980.csv`` beside
-  the repository, or ``--file``), λ = 10, default knots, times in hours; skipped with a
+  the repository, or ``--file``), λ = ``--lam``, default knots, times in hours; skipped with a
   message when the file is absent;
 * ``--synthetic`` seeded smooth random walks on S² of random length 5–150 (hourly);
 * ``--so3`` seeded smooth random walks on SO(3) of random length 5–60.
 
-``--limit`` takes only the first N tracks of every set.  For each set and way of running
-it prints a markdown table of the wall time, tracks per second and the peak memory (the
-resident memory of this process and its children, sampled; ``fit_many`` keeps only a
-summary of each result here), the memory one batch takes in-process (tracemalloc), whether
-every track's cost equals the loop's to 1e-8 relative and the convergence flags agree, and
-the measured per-track cost and Dask per-task overhead with the estimate for 10⁶ tracks on
-N workers that follows from them.
+``--limit`` takes only the first N tracks of every set; ``--lam`` sets λ (a number or
+``gcv``; default 10).  For each set and way of running it prints a markdown table of the
+wall time, tracks per second, the CPU time of this process and of the processes it
+started (sampled), the load average before the run (other work on the machine), the peak
+memory (the resident memory of this process and its children, sampled; ``fit_many``
+keeps only a summary of each result here), whether every track's cost equals the loop's
+to 1e-8 relative and the convergence flags agree; then the throughput of the pool over
+the loop's against 0.7 × cores, the memory one batch takes in-process (tracemalloc), and
+the measured per-track cost and Dask per-task overhead with the estimate for 10⁶ tracks
+on N workers that follows from them.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import statistics
 import sys
 import tempfile
 import threading
@@ -99,15 +103,22 @@ def synthetic_so3(n: int, seed: int = 1) -> list[tuple[np.ndarray, np.ndarray]]:
 # -- measuring -----------------------------------------------------------------------------
 
 
-class PeakMemory:
-    """Peak resident memory (MB) of this process and its children, sampled every 50 ms."""
+class Usage:
+    """Peak resident memory (MB) and CPU time (s) of this process and its descendants.
+
+    Sampled every 0.2 s, a cost of about 1 % of a core (a pool's processes are the
+    children of its fork server, whose CPU time is lost once they exit: each one's is
+    kept from its last sample, at most 0.2 s short).  Without psutil: the peak of this
+    process over its life and the CPU time of this process alone.
+    """
 
     def __init__(self):
         try:
             import psutil
-        except ImportError:  # then the peak of this process over its life
+        except ImportError:
             psutil = None
         self.psutil, self.peak, self.stop = psutil, 0.0, threading.Event()
+        self.cpu_of: dict[int, float] = {}  # per descendant: its CPU time at the last sample
 
     def _sample(self) -> float:
         me = self.psutil.Process()
@@ -115,12 +126,16 @@ class PeakMemory:
         for child in me.children(recursive=True):
             try:
                 total += child.memory_info().rss
+                times = child.cpu_times()
+                self.cpu_of[child.pid] = times.user + times.system
             except self.psutil.Error:
                 pass
         return total / 2**20
 
     def __enter__(self):
+        self.cpu = time.process_time()
         if self.psutil is not None:
+            self.before = {c.pid for c in self.psutil.Process().children(recursive=True)}
             self.thread = threading.Thread(target=self._watch, daemon=True)
             self.thread.start()
         return self
@@ -128,15 +143,18 @@ class PeakMemory:
     def _watch(self):
         while not self.stop.is_set():
             self.peak = max(self.peak, self._sample())
-            self.stop.wait(0.05)
+            self.stop.wait(0.2)
 
     def __exit__(self, *exc):
+        self.cpu = time.process_time() - self.cpu
         if self.psutil is None:
             self.peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
         else:
             self.stop.set()
             self.thread.join()
             self.peak = max(self.peak, self._sample())
+            # processes started during the run (a fork server running before is not)
+            self.cpu += sum(c for pid, c in self.cpu_of.items() if pid not in self.before)
 
 
 def summary(result) -> tuple[float, bool] | str:
@@ -226,7 +244,8 @@ def _noop(x):
 
 
 def measure(label, run, reference=None):
-    with PeakMemory() as memory:
+    load = os.getloadavg()[0]
+    with Usage() as usage:
         start = time.perf_counter()
         results = run()
         wall = time.perf_counter() - start
@@ -236,7 +255,9 @@ def measure(label, run, reference=None):
         "method": label,
         "wall": wall,
         "rate": len(results) / wall,
-        "peak": memory.peak,
+        "cpu": usage.cpu,
+        "load": load,
+        "peak": usage.peak,
         "failures": failures,
         "same": same,
         "results": results,
@@ -254,31 +275,46 @@ def start_dask(workers: int):
     return cluster, client, time.perf_counter() - start
 
 
+def median_run(runs: list[dict]) -> dict:
+    """The run of median wall time (the lower middle one for an even count)."""
+    ranked = sorted(runs, key=lambda row: row["wall"])
+    row = dict(ranked[(len(ranked) - 1) // 2])
+    if len(runs) > 1:
+        row["method"] += f" (median of {len(runs)})"
+    return row
+
+
 def bench_set(name, manifold, tracks, args, overhead):
     n = len(tracks)
     points = sum(len(t) for t, _ in tracks)
     print(f"\n## {name}: {n} tracks, {points} points ({points / n:.0f} per track)\n")
     casteljau.fit(manifold, tracks[0][1], tracks[0][0], lam=LAM)  # compile / load the kernels
-    rows = []
     b = args.batch_size
-    if not args.skip_loop:
-        rows.append(measure("fit, one by one", lambda: loop(manifold, tracks)))
-    reference = rows[0]["results"] if rows else None
-    single = measure(
-        "fit_many, workers=1", lambda: many(manifold, tracks, workers=1, batch_size=b), reference
-    )
-    rows.append(single)
-    reference = reference or single["results"]
     cores = os.cpu_count() or 1
     batches = max(-(-n // b), -(-points // 50_000))
     where = f"a pool of {cores}" if batches > 1 else "in-process"
-    rows.append(
-        measure(
-            f"fit_many, default (≈{batches} batches: {where})",
-            lambda: many(manifold, tracks, batch_size=b),
-            reference,
-        )
+    default = f"fit_many, default (≈{batches} batches: {where})"
+    # the loop and the default pool in alternating order, for their ratio in the same run
+    loops, pools, reference = [], [], None
+    for repeat in range(1 if args.skip_loop else args.repeats):
+        order = ["loop", "pool"] if repeat % 2 == 0 else ["pool", "loop"]
+        for what in [w for w in order if w == "pool" or not args.skip_loop]:
+            if what == "loop":
+                loops.append(measure("fit, one by one", lambda: loop(manifold, tracks)))
+                reference = reference or loops[0]["results"]
+            else:
+                run = measure(default, lambda: many(manifold, tracks, batch_size=b), reference)
+                pools.append(run)
+    single = measure(
+        "fit_many, workers=1", lambda: many(manifold, tracks, workers=1, batch_size=b), reference
     )
+    if reference is None:  # without the loop: the pool against fit_many in-process
+        reference = single["results"]
+        single["same"] = "(reference)"
+        for run in pools:
+            run["same"] = agreement(reference, run["results"])
+    rows = [median_run(loops)] if loops else []
+    rows += [single, median_run(pools)]
     rows.append(
         measure(
             "fit_many, default, out=DIR",
@@ -303,12 +339,30 @@ def bench_set(name, manifold, tracks, args, overhead):
         finally:
             client.close()
             cluster.close()
-    print("| method | wall (s) | tracks/s | peak memory (MB) | failures | costs = loop's |")
-    print("| --- | ---: | ---: | ---: | ---: | --- |")
+    print(
+        "| method | wall (s) | tracks/s | CPU (s) | CPU / wall | load before | "
+        "peak memory (MB) | failures | costs = loop's |"
+    )
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     for row in rows:
         print(
-            f"| {row['method']} | {row['wall']:.2f} | {row['rate']:.1f} | {row['peak']:.0f} | "
+            f"| {row['method']} | {row['wall']:.2f} | {row['rate']:.1f} | {row['cpu']:.1f} | "
+            f"{row['cpu'] / row['wall']:.2f} | {row['load']:.1f} | {row['peak']:.0f} | "
             f"{row['failures']} | {row['same']} |"
+        )
+    if loops:
+        ratios = [a["wall"] / b_["wall"] for a, b_ in zip(loops, pools, strict=True)]
+        pool = statistics.median(ratios)
+        verdict = "meets" if pool >= 0.7 * cores else "falls short of"
+        walls = ", ".join(
+            f"{a['wall']:.1f}/{b_['wall']:.1f}" for a, b_ in zip(loops, pools, strict=True)
+        )
+        print(
+            f"\nThroughput of the default (a pool of {cores}) over the loop's: {pool:.2f} (median "
+            f"of the ratios of {len(ratios)} interleaved pairs, loop/pool walls {walls} s), "
+            f"which {verdict} 0.7 × cores = {0.7 * cores:.2f}.  CPU per track (all processes): "
+            f"loop {1e3 * rows[0]['cpu'] / n:.2f} ms, pool {1e3 * rows[2]['cpu'] / n:.2f} ms; "
+            "a CPU / wall under the cores means other load or idle workers."
         )
     memory = batch_memory(manifold, tracks, b)
     per_track = single["wall"] / n
@@ -327,14 +381,21 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--synthetic", type=int, default=10000, help="S² random walks")
     parser.add_argument("--so3", type=int, default=500, help="SO(3) random walks")
     parser.add_argument("--limit", type=int, default=None, help="at most N tracks per set")
+    parser.add_argument("--lam", default="10", help="λ: a number or gcv (default 10)")
     parser.add_argument("--batch-size", type=int, default=64)
     parser.add_argument("--skip-dask", action="store_true")
     parser.add_argument("--skip-loop", action="store_true", help="no one-by-one reference")
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="interleaved runs of the loop and the pool"
+    )
     args = parser.parse_args(argv)
+    global LAM
+    LAM = args.lam if args.lam in ("gcv", "cv") else float(args.lam)
     warnings.simplefilter("ignore", RuntimeWarning)
     sets = []
     if args.file.is_file():
-        sets.append(("IBTrACS (λ = 10, hours)", Sphere(2), ibtracs(args.file, args.limit)))
+        name = f"IBTrACS (λ = {args.lam}, hours)"
+        sets.append((name, Sphere(2), ibtracs(args.file, args.limit)))
     else:
         print(f"IBTrACS: {args.file} not found, skipped (pass --file)")
     cap = (lambda n: n) if args.limit is None else (lambda n: min(n, args.limit))

@@ -24,3 +24,15 @@ def assert_same(results, expected):
         np.testing.assert_allclose(
             got.curve.control_points, want.curve.control_points, rtol=0, atol=1e-12
         )
+
+
+class RecordPid:
+    """A callback that notes the process it runs in (a file named by its id in ``folder``)."""
+
+    def __init__(self, folder):
+        self.folder = str(folder)
+
+    def __call__(self, *args):
+        import os
+
+        open(os.path.join(self.folder, str(os.getpid())), "a").close()

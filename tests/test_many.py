@@ -337,3 +337,104 @@ def test_a_script_on_standard_input_gets_every_track():
     assert run.returncode == 0, run.stderr
     assert run.stdout.split() == ["0", "30"]
     assert "cannot start from a main module that is not a file" in run.stderr
+
+
+SESSION = """
+import os, sys, warnings
+import numpy as np, casteljau
+from many_tracks_helpers import RecordPid, track
+tracks = [track(k, 6) for k in range(12)]
+
+def own_callback(*args):  # defined here, in the session: no worker can load it
+    return None
+
+for name, callback in [("module", RecordPid(sys.argv[1])), ("session", own_callback)]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = casteljau.fit_many(casteljau.Sphere(2), tracks, lam=10.0, workers=2,
+                                 batch_size=3, progress=False, callback=callback)
+    lost = sum(not isinstance(r, casteljau.FitResult) for r in res)
+    print(name, len(res), lost, "|".join(str(w.message) for w in caught))
+print("main", os.getpid())
+"""
+
+
+def run_python(*argv, **options):
+    import subprocess
+    import sys
+
+    tests = os.path.dirname(os.path.abspath(__file__))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([tests, os.environ.get("PYTHONPATH", "")])}
+    return subprocess.run(
+        [sys.executable, *map(str, argv)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+        **options,
+    )
+
+
+def test_an_interactive_session_gets_the_pool_or_runs_its_own_functions_here(tmp_path):
+    """A notebook's main module has no file: workers load the tracks and casteljau's
+    objects fine, but not a function defined in the session, which would lose every
+    track in the pool; fit_many runs those here instead, with a warning."""
+    run = run_python("-c", SESSION, tmp_path)
+    assert run.returncode == 0, run.stderr
+    lines = dict(line.split(" ", 1) for line in run.stdout.splitlines())
+    assert lines["module"] == "12 0 "  # the pool, silently
+    workers = {int(name) for name in os.listdir(tmp_path)}
+    assert workers and int(lines["main"]) not in workers  # the callback ran in the workers
+    count, lost, warning = lines["session"].split(" ", 2)
+    assert (count, lost) == ("12", "0")
+    assert "own_callback is defined in this interactive session" in warning
+
+
+def test_a_script_without_the_main_guard_gets_every_track(tmp_path):
+    """Each worker imports the main script, which starts the fit again and kills the worker:
+    the pool never starts, so the tracks run in this process, with a warning."""
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "import numpy as np, casteljau\n"
+        "from many_tracks_helpers import track\n"
+        "tracks = [track(k, 6) for k in range(12)]\n"
+        "res = casteljau.fit_many(casteljau.Sphere(2), tracks, lam=10.0, workers=2,\n"
+        "                         batch_size=3, progress=False)\n"
+        "print(len(res), sum(not isinstance(r, casteljau.FitResult) for r in res))\n"
+    )
+    run = run_python(script)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["12", "0"]
+    assert "PoolCannotStart: fit_many: the worker processes died as they started" in run.stderr
+
+
+def test_a_dataframe_track_with_an_unreadable_time_is_named_as_fit_names_it():
+    pd = pytest.importorskip("pandas")
+    rows = []
+    for name, shift in [("A", 0), ("B", 3), ("C", 7)]:
+        t, x = track(shift, 8)
+        lon, lat = casteljau.sphere_to_lonlat(x)
+        for i in range(len(t)):
+            rows.append((name, str(np.datetime64("2015-08-14T00:00") + np.timedelta64(6 * i, "h")),
+                         lon[i], lat[i]))  # fmt: skip
+    frame = pd.DataFrame(rows, columns=["storm", "when", "lon", "lat"])
+    frame = pd.concat([frame] * 6, ignore_index=True)  # over a hundred times: read at once
+    frame["storm"] = frame["storm"] + (frame.index // 24).astype(str)
+    frame = frame.sample(frac=1.0, random_state=4)
+    bad = frame.index[frame.storm == "B3"][2]
+    frame.loc[bad, "when"] = "noon"
+    results = fit_many(S2, frame, id_column="storm", time_column="when", lonlat=("lon", "lat"),
+                       workers=1, progress=False, lam=10.0)  # fmt: skip
+    order = list(dict.fromkeys(frame.storm))
+    failed = {order[k]: r for k, r in enumerate(results) if isinstance(r, TrackError)}
+    assert list(failed) == ["B3"]
+    group = frame[frame.storm == "B3"]
+    with pytest.raises(ValueError) as raised:
+        fit(S2, casteljau.lonlat_to_sphere(group.lon, group.lat), group.when.to_numpy())
+    assert failed["B3"].reason == str(raised.value) and "cannot parse 'noon'" in str(raised.value)
+    for name, result in zip(order, results, strict=True):
+        if name != "B3":
+            group = frame[frame.storm == name].sort_values("when", kind="stable")
+            data = casteljau.lonlat_to_sphere(group.lon, group.lat)
+            want = fit(S2, data, group.when.to_numpy(), lam=10.0)
+            assert result.cost == want.cost

@@ -23,10 +23,15 @@ Where the batches run
   ``workers=N``: a pool of ``N`` processes.  The pool starts its processes from a
   fork server (``"forkserver"``, ``"spawn"`` where there is none), safe with threads
   and numba, and limits the BLAS threads in each to one (``threadpoolctl``), since
-  the processes already use the cores.  As with any process pool, a *script* that
-  calls ``fit_many`` must do so under ``if __name__ == "__main__":`` -- a new process
-  imports the main script, which would otherwise start the fit again (interactive
-  sessions and notebooks need nothing).
+  the processes already use the cores; the fork server starts in the background as
+  soon as there are more tracks than one batch.  As with any process pool, a *script*
+  that calls ``fit_many`` must do so under ``if __name__ == "__main__":`` -- a new
+  process imports the main script, which would otherwise start the fit again.  Where
+  the pool cannot work, the tracks run in this process with a warning instead, and
+  none is lost: a script read on standard input (no file for the processes to
+  import); a function or class defined in a notebook or an interactive session (a
+  callback, a manifold subclass: the processes cannot load it; otherwise sessions get
+  the pool); processes that die as they start (a script without that guard).
 * ``client=distributed.Client(...)``: the batches are tasks on that Dask cluster;
   ``scheduler="tcp://host:8786"`` connects a client to that address for the call
   (``pip install 'casteljau[dask]'``).  A worker that dies is replaced and its
@@ -46,10 +51,12 @@ from __future__ import annotations
 
 import contextlib
 import inspect
+import io
 import itertools
 import os
 import pickle
 import sys
+import types
 import warnings
 from collections.abc import Iterator
 from typing import Any
@@ -59,7 +66,7 @@ import numpy as np
 from ..fit import fit
 from ..manifolds.base import Manifold
 from ..validation import check_callback, check_keywords, solver_option_names
-from .executors import Payload, in_process, local_pool, on_dask
+from .executors import Payload, in_process, local_pool, on_dask, start_server
 from .progress import Progress
 from .records import PER_TRACK_OPTIONS, Batch, Track, TrackError
 from .tracks import cut_batches, from_frame, from_items, is_frame, track_size
@@ -86,6 +93,29 @@ def _main_importable() -> bool:
     file they can run.  A notebook or an interactive session has no ``__file__``: fine."""
     path = getattr(sys.modules.get("__main__"), "__file__", None)
     return path is None or os.path.exists(path)
+
+
+def _defined_in_session(objects: Any) -> str | None:
+    """The name of a function or class that ``objects`` hold (or are instances of) and
+    that is defined in a notebook or an interactive session, whose ``__main__`` has no
+    file for a pool's processes to import: they could not load it.  ``None`` if there
+    is none, or ``__main__`` is a file (the processes import it)."""
+    if getattr(sys.modules.get("__main__"), "__file__", None) is not None:
+        return None
+    found: list[str] = []
+
+    class Finder(pickle.Pickler):
+        def reducer_override(self, obj):
+            defined = obj if isinstance(obj, (type, types.FunctionType)) else type(obj)
+            if not found and getattr(defined, "__module__", None) == "__main__":
+                found.append(getattr(defined, "__qualname__", repr(defined)))
+            return NotImplemented
+
+    try:
+        Finder(io.BytesIO()).dump(objects)
+    except Exception:  # not picklable at all: _check_picklable says so
+        return None
+    return found[0] if found else None
 
 
 def _positive(name: str, value: Any) -> int:
@@ -234,6 +264,9 @@ def fit_many(
         writer = ResultsWriter(out, manifold, {**defaults, **fit_options}, resume=resume)
     if return_results is None:
         return_results = out is None
+    local = client is None and scheduler is None and (workers or os.cpu_count() or 1) > 1
+    if local and total is not None and total > batch_size and _main_importable():
+        start_server()  # while the tracks are read and cut into batches
     run = _Run(
         manifold,
         raw,
@@ -325,6 +358,18 @@ class _Run:
                 "save the script to a file for the pool",
                 RuntimeWarning,
                 stacklevel=4,  # fit_many's caller (through iterate and this generator)
+            )
+            workers = 1
+        session = None
+        if workers > 1 and runnable >= 2:
+            session = _defined_in_session([self.manifold, self.fit_options])
+        if session is not None:
+            warnings.warn(
+                f"fit_many: {session} is defined in this interactive session (a notebook), "
+                "which worker processes cannot load: the tracks run in this process; define "
+                "it in a module for the pool",
+                RuntimeWarning,
+                stacklevel=4,
             )
             workers = 1
         if workers == 1 or runnable < 2:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import multiprocessing
+import threading
 import uuid
+import warnings
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent import futures
@@ -36,6 +38,33 @@ def _context():
     return multiprocessing.get_context("spawn")
 
 
+def start_server() -> None:
+    """Start the fork server of the pools now, in a thread, while this process does other
+    work (reads the tracks): it takes a new interpreter that imports casteljau, about a
+    second, which the first pool of a session otherwise waits for.  Nothing happens
+    where there is no fork server, or when it runs already."""
+    if _context().get_start_method() != "forkserver":
+        return
+    from multiprocessing import forkserver
+
+    def start() -> None:
+        try:
+            forkserver.ensure_running()
+        except Exception:  # e.g. in a process still starting: the pool will say so
+            pass
+
+    threading.Thread(target=start, name="casteljau-server", daemon=True).start()
+
+
+def _ready() -> bool:
+    """The first task of a pool: done once a worker process has started."""
+    return True
+
+
+class PoolCannotStart(RuntimeWarning):
+    """The worker processes died before running anything: the tracks run in this process."""
+
+
 def local_pool(
     batches: Iterable[Batch], payload: Payload, workers: int, retries: int
 ) -> Iterator[tuple[Batch, list]]:
@@ -43,7 +72,10 @@ def local_pool(
 
     A worker that dies breaks the whole pool (``BrokenProcessPool`` for every batch in
     flight): the pool is replaced and those batches run again, each at most
-    ``retries`` more times, then they become error records.
+    ``retries`` more times, then they become error records.  A pool whose processes
+    die before they run anything (the main module fails when they import it, e.g. a
+    script without ``if __name__ == "__main__":``) cannot fit anything: the batches
+    then run in this process, with a :class:`PoolCannotStart` warning.
     """
     context = _context()
 
@@ -54,6 +86,18 @@ def local_pool(
     in_flight: dict[futures.Future, Batch] = {}
     pool = new_pool()
     try:
+        try:  # the first worker's start, before any batch is given to the pool
+            pool.submit(_ready).result()
+        except BrokenProcessPool:
+            warnings.warn(
+                "fit_many: the worker processes died as they started (a script must call "
+                "fit_many under if __name__ == '__main__':, see the errors above): the "
+                "tracks run in this process",
+                PoolCannotStart,
+                stacklevel=5,  # fit_many's caller, through fit_many, iterate, _executed
+            )
+            yield from in_process(source, payload)
+            return
         while True:
             # at most two batches per process in flight: memory stays bounded for a stream
             while len(in_flight) < 2 * workers:

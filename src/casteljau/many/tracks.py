@@ -82,6 +82,92 @@ def _items(tracks: Iterable) -> Iterator[tuple[int, Any, Any, Any, Any, tuple]]:
             )
 
 
+class TableTracks:
+    """A table cut into tracks at once: the rows of track ``k`` are the table's rows
+    ``order[starts[k]:starts[k + 1]]``, sorted by time (stably), except in a track with
+    a time that is missing or cannot be read (``bad[k]``), which keeps the table's order.
+
+    ``keys`` are the ids in the order they first appear (``groupby(sort=False,
+    dropna=False)``'s), ``ids`` the same as an Index of the id column's dtype.
+
+    ``times`` is the time column in ``order`` as ``datetime64[ns]``, ``timedelta64[ns]``
+    or ``float64`` (NaT or NaN where a row is missing or unreadable), read in one
+    vectorised call; ``None`` without a time column or for a column that mixes numbers
+    and dates, whose tracks are read one by one as :func:`~casteljau.to_float_times`
+    reads them.  ``raw`` is the column as given, in ``order``, for the messages of the
+    bad tracks.  ``key`` is the sort key: the float times (relative to each track's
+    first row, in ``time_unit``) that ``to_float_times`` gives, so that the order and
+    the ties are those of sorting each track by them.
+    """
+
+    def __init__(self, frame: Any, id_column: Any, time_column: Any, time_unit: str = "h"):
+        import pandas as pd
+
+        from ..convert import _from_pandas, _read_objects, _unit, to_float_times
+
+        rows = len(frame)
+        if id_column is None:
+            codes, self.ids = np.zeros(rows, dtype=np.intp), pd.Index([None], dtype=object)
+        else:
+            codes, self.ids = pd.factorize(frame[id_column], sort=False, use_na_sentinel=False)
+        self.keys = list(self.ids)
+        count = len(self.keys)
+        grouped = np.argsort(codes, kind="stable")  # the rows track by track, in table order
+        self.starts = np.searchsorted(codes[grouped], np.arange(count + 1))
+        self.times = self.raw = self.key = None
+        self.bad = np.zeros(count, dtype=bool)
+        if time_column is None or rows == 0:
+            self.order = grouped
+            return
+        column = frame[time_column]
+        raw = column.to_numpy()
+        values = _from_pandas(column)  # datetime64[ns], timedelta64[ns], float64 or objects
+        if values.dtype == object:
+            kind = pd.api.types.infer_dtype(values, skipna=True)
+            values = _read_objects(values) if kind in ("string", "empty") else None
+        unread = column.isna().to_numpy().copy()  # missing; then also unreadable
+        nanoseconds = _unit(time_unit)[1]
+        if values is None:  # numbers and dates mixed: per track, as to_float_times reads them
+            key = np.zeros(rows)
+            for k in range(count):
+                track = grouped[self.starts[k] : self.starts[k + 1]]
+                try:
+                    key[track] = to_float_times(raw[track], time_unit)[0]
+                except ValueError:
+                    unread[track] = True
+        elif values.dtype.kind == "M":
+            unread |= np.isnat(values)
+            first = values[grouped[self.starts[:-1]]]  # each track's first time in the table
+            key = (values - first[codes]).astype(np.int64) / nanoseconds
+        elif values.dtype.kind == "m":
+            unread |= np.isnat(values)
+            key = values.astype(np.int64) / nanoseconds
+        else:
+            values = values.astype(float)
+            unread |= np.isnan(values)
+            key = values
+        self.bad = np.logical_or.reduceat(unread[grouped], self.starts[:-1])
+        key = np.where(self.bad[codes], 0.0, key)  # bad tracks keep the table's order
+        self.order = np.lexsort((key, codes))  # stable: ties keep the table's order too
+        self.key = key[self.order]
+        self.raw = raw[self.order]
+        if values is not None:
+            self.times = values[self.order]
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+    def rows(self, k: int) -> slice:
+        """Track ``k``'s rows in ``order`` (and in every array taken in that order)."""
+        return slice(int(self.starts[k]), int(self.starts[k + 1]))
+
+    def fit_times(self, k: int) -> Any:
+        """Track ``k``'s times for the fit: as read for the whole column, or as given (a
+        column that mixes numbers and dates, a bad track: the fit names the bad time)."""
+        given = self.times is None or self.bad[k]
+        return (self.raw if given else self.times)[self.rows(k)]
+
+
 def from_frame(
     frame: Any,
     manifold: Manifold,
@@ -97,9 +183,12 @@ def from_frame(
     """The tracks of a DataFrame, one per value of ``id_column``, rows sorted by time.
 
     Checks the columns at once (``ValueError`` naming the parameter), then returns a
-    generator; a track whose coordinates cannot be converted comes as an error.
+    generator; a track whose coordinates cannot be converted comes as an error.  The
+    table is cut, its times read and its coordinates converted all at once
+    (:class:`TableTracks`); a track with a time that cannot be read keeps its rows and
+    times as given, for the fit to name the bad time as ``fit()`` would.
     """
-    from ..convert import lonlat_to_sphere, to_float_times
+    from ..convert import lonlat_to_sphere
     from ..manifolds.rotations import Rotations
     from ..manifolds.sphere import Sphere
 
@@ -140,39 +229,63 @@ def from_frame(
             )
 
     def generate():
-        if id_column is None:
-            groups: Iterable = [(0, frame)]
+        table = TableTracks(frame, id_column, time_column, time_unit)
+        values = frame[names].to_numpy(dtype=float, na_value=np.nan)[table.order]
+        weights = None
+        if weight_column is not None:
+            weights = frame[weight_column].to_numpy(dtype=float, na_value=np.nan)[table.order]
+        errors: dict[int, Exception] = {}
+        if kind == "lonlat":
+            data, errors = convert_by_track(
+                lambda v: lonlat_to_sphere(v[:, 0], v[:, 1]), values, table.starts,
+                lonlat_refused(values), fill=0.0,
+            )  # fmt: skip
+        elif kind == "quat":
+            data = values  # fit() converts quaternions on Rotations(3)
         else:
-            groups = frame.groupby(id_column, sort=False, dropna=False)
-        for position, (key, group) in enumerate(groups):
-            key = key[0] if isinstance(key, tuple) and len(key) == 1 else key
-            key = plain_id(key)
-            t = None
-            if time_column is not None:
-                t = group[time_column].to_numpy()
-                try:
-                    floats, _ = to_float_times(t, time_unit)
-                    order = np.argsort(floats, kind="stable")
-                    group, t = group.iloc[order], t[order]
-                except ValueError:
-                    pass  # the fit names the bad time, as fit() would
-            values = group[names].to_numpy(dtype=float, na_value=np.nan)
-            weights = None
-            if weight_column is not None:
-                weights = group[weight_column].to_numpy(dtype=float, na_value=np.nan)
-            if kind == "lonlat":
-                try:
-                    data = lonlat_to_sphere(values[:, 0], values[:, 1])
-                except ValueError as error:
-                    yield position, key, error_record(key, error)
-                    continue
-            elif kind == "quat":
-                data = values  # fit() converts quaternions on Rotations(3)
-            else:
-                data = values.reshape((len(values), *manifold.point_shape))
-            yield position, key, t, data, weights, ()
+            data = values.reshape((len(values), *manifold.point_shape))
+        for position in range(len(table)):
+            key = 0 if id_column is None else plain_id(table.keys[position])
+            if position in errors:
+                yield position, key, error_record(key, errors[position])
+                continue
+            rows = table.rows(position)
+            t = None if time_column is None else table.fit_times(position)
+            w = None if weights is None else weights[rows]
+            yield position, key, t, data[rows], w, ()
 
     return generate()
+
+
+def lonlat_refused(values: np.ndarray) -> np.ndarray:
+    """The rows of ``(lon, lat)`` degrees that :func:`~casteljau.lonlat_to_sphere` refuses."""
+    lon, lat = values[:, 0], values[:, 1]
+    return ~np.isfinite(lon) | ~((lat >= -90.0) & (lat <= 90.0))
+
+
+def convert_by_track(
+    convert: Any, values: np.ndarray, starts: np.ndarray, refused: np.ndarray, fill: Any
+) -> tuple[np.ndarray, dict[int, Exception]]:
+    """``convert`` applied to the rows of all tracks in one call, and its error per track.
+
+    ``refused`` marks the rows that ``convert`` refuses (raising ``ValueError`` naming
+    the row): each track that has one is converted alone, for the error to name its row
+    within the track; in the one call those rows are ``fill`` instead.  ``convert`` must
+    work row by row, so that a row's result does not depend on the others.
+    """
+    errors: dict[int, Exception] = {}
+    bad_tracks = (
+        np.flatnonzero(np.logical_or.reduceat(refused, starts[:-1])) if len(refused) else []
+    )
+    for k in bad_tracks:
+        try:
+            convert(values[starts[k] : starts[k + 1]])
+        except ValueError as error:
+            errors[int(k)] = error
+    if np.any(refused):
+        values = values.copy()
+        values[refused] = fill
+    return convert(values), errors
 
 
 def cut_batches(tracks: Iterable[Track], batch_size: int, batch_points: int) -> Iterator[Batch]:
