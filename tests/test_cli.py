@@ -294,3 +294,106 @@ def test_lam_takes_gcv_cv_or_a_number(tmp_path, capsys):
             run(src, *common, "--lam", bad, "--out", out)
         assert exit_info.value.code == 2
         assert "--lam" in capsys.readouterr().err
+
+
+def test_resampling_many_curves_at_once_equals_each_curve():
+    """The command resamples all curves in a few vectorised calls: the same points and
+    speeds as curve(s) and curve.speed(s) one curve at a time (bit for bit where those
+    calls take the compiled tree, at 16 times or more)."""
+    import argparse
+
+    import casteljau
+    from casteljau import cli
+
+    rng = np.random.default_rng(2)
+    curves = []
+    for k in range(12):
+        t = np.cumsum(rng.uniform(0.5, 3.0, 5 + k))
+        lon, lat = 150 - 1.5 * t + np.sin(t + k), 10 + 0.6 * t
+        curve = casteljau.fit(
+            casteljau.Sphere(2), casteljau.lonlat_to_sphere(lon, lat), t + 1e3 * k
+        )
+        curves.append(curve.curve)
+    for samples, exact in [(101, True), (5, False)]:
+        args = argparse.Namespace(every=None, samples=samples)
+        times, owner = cli._resample_times(args, curves)
+        points, speed = cli._evaluate_all(curves, times, owner)
+        for k, curve in enumerate(curves):
+            s = times[owner == k]
+            np.testing.assert_array_equal(s, np.linspace(*curve.domain, samples))
+            if exact:
+                np.testing.assert_array_equal(points[owner == k], curve(s))
+                np.testing.assert_array_equal(speed[owner == k], curve.speed(s))
+            else:
+                np.testing.assert_allclose(points[owner == k], curve(s), rtol=0, atol=1e-14)
+                np.testing.assert_allclose(speed[owner == k], curve.speed(s), rtol=1e-13)
+    knots = [np.sort(rng.uniform(0, 10, n)) for n in rng.integers(2, 40, 50)]
+    values = [rng.uniform(-1, 11, 30) for _ in knots]
+    flat, count = np.concatenate(knots), np.array([len(k) for k in knots])
+    owner = np.repeat(np.arange(len(knots)), 30)
+    found = cli._searchsorted_right(flat, np.cumsum(count) - count, count, np.concatenate(values),
+                                    owner)  # fmt: skip
+    want = [np.searchsorted(k, v, side="right") for k, v in zip(knots, values, strict=True)]
+    np.testing.assert_array_equal(found, np.concatenate(want))
+
+
+def test_quaternion_signs_continuous_per_track_at_once():
+    from scipy.spatial.transform import Rotation
+
+    from casteljau import cli
+    from casteljau.convert import matrices_to_quaternions
+
+    rng = np.random.default_rng(8)
+    tracks = [Rotation.random(n, random_state=k).as_matrix() for k, n in enumerate([1, 5, 9, 2])]
+    owner = np.repeat(np.arange(len(tracks)), [len(m) for m in tracks])
+    q = matrices_to_quaternions(np.concatenate(tracks), continuous=False)
+    q *= rng.choice([-1.0, 1.0], size=(len(q), 1))
+    got = cli._continuous(q, owner)
+    for k, m in enumerate(tracks):
+        np.testing.assert_array_equal(got[owner == k], matrices_to_quaternions(m))
+
+
+def test_csv_lines_are_the_text_pandas_writes():
+    from casteljau import cli
+
+    values = [0.1 + 0.2, -0.0, 1e-05, 1e16, 172.5, 2.0 / 3.0, 5e-324, 180.0]
+    frame = pd.DataFrame(
+        {
+            "id": ["A", "B", "C", "D", "E", "F", "G", "H"],
+            "n": np.arange(8),
+            "when": np.datetime_as_string(np.datetime64("2015-08-14") + np.arange(8), unit="s"),
+            "x": values,
+        }
+    )
+    want = frame.to_csv(index=False, header=False).splitlines(keepends=True)
+    assert cli._csv_lines(frame) == want
+    for name, value in [("id", "a,b"), ("id", 'say "hi"'), ("x", np.nan), ("x", np.inf)]:
+        odd = frame.copy()
+        odd.loc[3, name] = value
+        assert cli._csv_lines(odd) == odd.to_csv(index=False, header=False).splitlines(True)
+    odd = frame.copy()
+    odd.loc[3, "id"] = "two\nlines"
+    assert cli._csv_lines(odd) is None  # a field spans lines: the caller writes the table whole
+
+
+def test_output_rows_follow_the_first_appearance_of_each_track(tmp_path, capsys):
+    """Tracks interleaved and out of order, 300 of them (the pool, resampled as they come):
+    the output follows the first appearance of each id, rows sorted by time."""
+    rng = np.random.default_rng(6)
+    rows = []
+    for k in range(300):
+        for i in range(6):
+            when = np.datetime64("2015-08-14T00:00") + np.timedelta64(6 * i + k, "h")
+            rows.append((f"T{k:03d}", str(when), 100 + 0.5 * k - i, 10 + 0.3 * i))
+    frame = pd.DataFrame(rows, columns=["storm", "when", "lon", "lat"])
+    frame = frame.iloc[rng.permutation(len(frame))]
+    src, out = tmp_path / "in.csv", tmp_path / "out.csv"
+    frame.to_csv(src, index=False)
+    assert run(src, "--lonlat", "lon,lat", "--time", "when", "--id", "storm", "--samples",
+               "3", "--lam", "10", "--workers", "2", "--out", out) == 0  # fmt: skip
+    table = pd.read_csv(out)
+    assert list(table.storm.drop_duplicates()) == list(frame.storm.drop_duplicates())
+    first = table.groupby("storm", sort=False).when.first()
+    want = frame.groupby("storm", sort=False).when.min()
+    assert (first == want.loc[first.index].str.replace(" ", "T") + ":00").all()
+    assert "300 fitted, 0 skipped, 900 rows" in capsys.readouterr().err

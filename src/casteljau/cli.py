@@ -109,10 +109,6 @@ class UsageError(Exception):
     """A mistake in the command line or the input table: exit status 2."""
 
 
-class TrackError(Exception):
-    """A track that cannot be fitted: skipped."""
-
-
 def add_fit_parser(sub) -> None:
     p = sub.add_parser(
         "fit",
@@ -229,6 +225,19 @@ def _read_table(path: str):
         raise UsageError(f"cannot read {path!r}: {err}") from None
 
 
+#: INPUT of this many bytes holds more tracks than one batch, as a rule: a pool will fit them.
+_LARGE_INPUT = 1_000_000
+
+
+def _large(path: str) -> bool:
+    import os
+
+    try:
+        return os.path.getsize(path) >= _LARGE_INPUT
+    except OSError:
+        return False
+
+
 def _same_file(a: str, b: str) -> bool:
     import os
 
@@ -278,24 +287,6 @@ class _Progress:
             self.bar.close()
 
 
-def _track_points(args, frame, columns, manifold):
-    """Points of one track (and the longitude convention for --lonlat)."""
-    from .convert import as_manifold_points, longitude_convention, lonlat_to_sphere
-
-    values = frame[columns].to_numpy(dtype=float, na_value=np.nan)
-    if args.lonlat:
-        lon, lat = values[:, 0], values[:, 1]
-        return lonlat_to_sphere(lon, lat), longitude_convention(lon)
-    if args.quat:
-        from .convert import quaternions_to_matrices
-
-        return quaternions_to_matrices(values), None
-    bad = ~np.all(np.isfinite(values), axis=1)
-    if np.any(bad):
-        raise ValueError(f"row {int(np.argmax(bad))}: NaN or inf in the coordinates")
-    return as_manifold_points(manifold, values), None
-
-
 def _lam_argument(text: str) -> float | str:
     """``--lam``: ``gcv``, ``cv`` or a number ≥ 0 (``inf`` interpolates)."""
     key = text.strip().lower()
@@ -312,73 +303,357 @@ def _lam_argument(text: str) -> float | str:
     return value
 
 
-def _resample_times(args, curve, axis):
-    lo, hi = curve.domain
-    if args.every is None:
-        n = 101 if args.samples is None else args.samples
-        return np.linspace(lo, hi, n)
-    step = args.every_float if axis.origin is None else args.every_ns / axis.nanoseconds
-    times = lo + step * np.arange(int(np.floor((hi - lo) / step * (1 + 1e-12))) + 1)
-    return np.minimum(times, hi)
+class _Prepared:
+    """The table cut into tracks, checked and converted all at once (:func:`_prepare`).
+
+    ``split`` is the :class:`~casteljau.many.tracks.TableTracks` of the table; ``points``
+    the points of all its rows (in ``split.order``); ``refused`` the reason per track
+    that cannot be fitted; ``conventions`` the longitude convention per track (--lonlat).
+    """
+
+    def __init__(self, split, points, refused, conventions):
+        self.split, self.points = split, points
+        self.refused, self.conventions = refused, conventions
+
+    def name(self, k: int) -> str:
+        key = self.split.keys[k]
+        return "the table" if key is None else f"track {key}"
+
+    def label(self, k: int) -> str:
+        key = self.split.keys[k]
+        return "track" if key is None else str(key)
 
 
-def _prepare_track(args, frame, columns, manifold):
-    """Check one track; returns its times as given (sorted), its points and the longitude
-    convention (``TrackError`` for a track that cannot be fitted)."""
-    from .convert import to_float_times
+def _prepare(args, table, columns, manifold) -> _Prepared:
+    """Check every track and convert its points, the whole table in a few vectorised calls.
 
-    if len(frame) < 2:
-        raise TrackError(f"too few points ({len(frame)}; need at least 2)")
-    raw_times = frame[args.time]
-    if raw_times.isna().any():
-        i = int(np.argmax(raw_times.isna().to_numpy()))
-        raise TrackError(f"row {i}: time is missing")
-    try:
-        times, _ = to_float_times(raw_times.to_numpy(), args.time_unit)
-    except ValueError as err:
-        raise TrackError(str(err)) from None
-    order = np.argsort(times, kind="stable")
-    frame, times = frame.iloc[order], times[order]
-    try:
-        points, convention = _track_points(args, frame, columns, manifold)
-    except ValueError as err:
-        raise TrackError(str(err)) from None
-    if len(np.unique(times)) < 2:  # repeated times are merged by the fit; one time is not a track
-        raise TrackError(f"all {len(times)} points share one time")
-    # the times as given (dates stay dates): the fit records their time axis in the curve
-    return raw_times.to_numpy()[order], points, convention
-
-
-def _resampled(args, curve, columns, convention):
-    """The output table of one fitted curve: resampled points and speed."""
-    from .convert import matrices_to_quaternions, sphere_to_lonlat
+    A track is refused, with the first reason that applies, for: too few points; a time
+    that is missing; a time that cannot be read; coordinates that cannot be converted (its
+    rows sorted by time); all its points at one time.  The messages name the row within
+    the track, as the conversions of one track name it.
+    """
+    from .convert import longitude_conventions, to_float_times
+    from .many.tracks import TableTracks
 
     pd = _pandas()
-    axis = curve.time_axis
-    s = _resample_times(args, curve, axis)
-    out_points = curve(s)
-    speed = curve.speed(s)
-    out = {}
-    out[args.time] = (
-        np.datetime_as_string(axis.to_datetime(s), unit="s") if axis.origin is not None else s
-    )
+    split = TableTracks(table, args.id, args.time, args.time_unit)
+    counts = np.diff(split.starts)
+    refused: dict[int, str] = {}
+    for k in np.flatnonzero(counts < 2):
+        refused[int(k)] = f"too few points ({counts[k]}; need at least 2)"
+    for k in np.flatnonzero(split.bad):
+        if int(k) in refused:
+            continue
+        raw = split.raw[split.rows(k)]  # a bad track keeps the table's order
+        missing = pd.isna(raw)
+        if np.any(missing):
+            refused[int(k)] = f"row {int(np.argmax(missing))}: time is missing"
+            continue
+        try:
+            to_float_times(raw, args.time_unit)
+        except ValueError as err:
+            refused[int(k)] = str(err)
+    values = table[columns].to_numpy(dtype=float, na_value=np.nan)[split.order]
+    points, errors = _points(args, values, split.starts, manifold)
+    for k, err in errors.items():
+        refused.setdefault(k, str(err))
+    if split.key is not None and len(values):  # sorted: one time iff the first is the last
+        one_time = split.key[split.starts[:-1]] == split.key[np.maximum(split.starts[1:] - 1, 0)]
+        for k in np.flatnonzero(one_time & (counts >= 2)):
+            refused.setdefault(int(k), f"all {counts[k]} points share one time")
+    conventions = longitude_conventions(values[:, 0], split.starts) if args.lonlat else None
+    return _Prepared(split, points, refused, conventions)
+
+
+def _points(args, values, starts, manifold):
+    """Points of all rows and the error of each track whose coordinates are refused."""
+    from .convert import as_manifold_points, lonlat_to_sphere, quaternions_to_matrices
+    from .many.tracks import convert_by_track, lonlat_refused
+
     if args.lonlat:
-        lon, lat = sphere_to_lonlat(out_points, convention=convention)
+        return convert_by_track(
+            lambda v: lonlat_to_sphere(v[:, 0], v[:, 1]),
+            values,
+            starts,
+            lonlat_refused(values),
+            0.0,
+        )
+    if args.quat:
+        norm = np.sqrt(np.sum(values * values, axis=-1))
+        refused = ~(np.isfinite(norm) & (norm > 0))
+        return convert_by_track(
+            quaternions_to_matrices, values, starts, refused, (0.0, 0.0, 0.0, 1.0)
+        )
+
+    def convert(v):
+        bad = ~np.all(np.isfinite(v), axis=1)
+        if np.any(bad):
+            raise ValueError(f"row {int(np.argmax(bad))}: NaN or inf in the coordinates")
+        return as_manifold_points(manifold, v)
+
+    refused = ~np.all(np.isfinite(values), axis=1)
+    try:
+        return convert_by_track(convert, values, starts, refused, 0.0)
+    except ValueError:  # points off the manifold: find the tracks that hold them
+        errors = {}
+        out = np.zeros((len(values), *manifold.point_shape))
+        for k in range(len(starts) - 1):
+            rows = slice(int(starts[k]), int(starts[k + 1]))
+            try:
+                out[rows] = convert(values[rows])
+            except ValueError as err:
+                errors[k] = err
+        return out, errors
+
+
+def _searchsorted_right(flat, first, count, values, owner):
+    """``np.searchsorted(flat[first[c]:first[c] + count[c]], v, side="right")`` for every
+    value ``v`` of ``values``, ``c = owner`` of it: one vectorised binary search over the
+    knots of many curves at once, as exact as the one-curve call."""
+    lo = first[owner].copy()
+    hi = lo + count[owner]
+    last = len(flat) - 1
+    while True:
+        active = lo < hi
+        if not np.any(active):
+            return lo - first[owner]
+        mid = (lo + hi) // 2
+        right = flat[np.minimum(mid, last)] <= values
+        lo = np.where(active & right, mid + 1, lo)
+        hi = np.where(active & ~right, mid, hi)
+
+
+def _resample_times(args, curves):
+    """The resampled times of every curve, end to end, and the curve of each."""
+    lo = np.array([c.origin + float(c.knots[0]) for c in curves])  # curve.domain
+    hi = np.array([c.origin + float(c.knots[-1]) for c in curves])
+    n = len(curves)
+    if args.every is None:
+        size = 101 if args.samples is None else args.samples
+        times = np.linspace(lo, hi, size, axis=1).ravel()  # per curve as np.linspace(lo, hi)
+        return times, np.repeat(np.arange(n), size)
+    axis = curves[0].time_axis
+    step = args.every_float if axis.origin is None else args.every_ns / axis.nanoseconds
+    counts = np.floor((hi - lo) / step * (1 + 1e-12)).astype(np.int64) + 1
+    owner = np.repeat(np.arange(n), counts)
+    index = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.minimum(lo[owner] + step * index, hi[owner]), owner
+
+
+def _point_and_velocity(manifold, control, segment, u, h):
+    """Points and velocities: ``BezierCurve._point_and_velocity`` over many curves' segments."""
+    from .curve import gather_control
+
+    M = manifold
+    level = gather_control(control, segment)
+    velocity = None
+    for _ in range(control.shape[1] - 1):
+        a, b = level[:-1], level[1:]
+        uu = np.broadcast_to(u[None, :], M.batch_shape(a))
+        xi = None if velocity is None else velocity[:-1]
+        eta = None if velocity is None else velocity[1:]
+        velocity = M.differential_geodesic(a, b, uu, xi, eta, rate=np.ones(uu.shape))
+        level = M.geodesic(a, b, uu)
+    return level[0], M.expand(1.0 / h) * velocity[0]
+
+
+#: Evaluations per vectorised call of the resampling (bounds its memory, about 100 MB).
+_CHUNK = 1 << 16
+
+
+def _evaluate_all(curves, times, owner):
+    """Points and speeds of every curve at its resampled times, many curves per call.
+
+    What ``curve(s)`` and ``curve.speed(s)`` compute curve by curve, from the same times
+    relative to each origin, the same segment and local time (an exact vectorised search
+    of the knots): bit for bit where a curve's own call would take the same kernels (the
+    compiled trees take calls of at least 16 evaluations, as 101 samples or 6-hourly
+    tracks resampled hourly are), else to rounding.
+    """
+    from .curve import bezier_with_adjoint
+
+    manifold = curves[0].manifold
+    knots = [np.asarray(c.knots) for c in curves]
+    n_knots = np.array([len(k) for k in knots])
+    flat = np.concatenate(knots)
+    first = np.cumsum(n_knots) - n_knots
+    control = np.concatenate([c.control_points for c in curves])
+    origin = np.array([c.origin for c in curves])
+    relative = times - origin[owner]
+    found = _searchsorted_right(flat, first, n_knots, relative, owner)
+    local = np.clip(found - 1, 0, n_knots[owner] - 2)  # as curve.locate
+    k = first[owner] + local
+    h = flat[k + 1] - flat[k]
+    u = (relative - flat[k]) / h
+    segment = (first - np.arange(len(curves)))[owner] + local  # segments before: knots - 1
+    points = np.empty((len(times), *manifold.point_shape))
+    speed = np.empty(len(times))
+    for start in range(0, len(times), _CHUNK):
+        chunk = slice(start, start + _CHUNK)
+        s, v = segment[chunk], u[chunk]
+        points[chunk] = bezier_with_adjoint(manifold, control, s, v)[0]
+        at, velocity = _point_and_velocity(manifold, control, s, v, h[chunk])
+        speed[chunk] = manifold.norm(at, velocity)
+    return points, speed
+
+
+def _resampled(args, curves, conventions, columns):
+    """The output columns of the fitted curves, resampled: times, points and speed."""
+    from .convert import matrices_to_quaternions, sphere_to_lonlat
+
+    times, owner = _resample_times(args, curves)
+    points, speed = _evaluate_all(curves, times, owner)
+    axis = curves[0].time_axis
+    out = {}
+    if axis.origin is not None:
+        origins = np.array([c.time_axis.origin for c in curves], dtype="datetime64[ns]")
+        steps = np.round(times * axis.nanoseconds).astype(np.int64)  # TimeAxis.to_datetime
+        stamps = origins[owner] + steps.astype("timedelta64[ns]")
+        out[args.time] = np.datetime_as_string(stamps, unit="s")
+    else:
+        out[args.time] = times
+    if args.lonlat:
+        lon, lat = np.empty(len(times)), np.empty(len(times))
+        convention = np.array(conventions, dtype=object)
+        for name in ("180", "360"):
+            rows = np.flatnonzero(convention[owner] == name)
+            lon[rows], lat[rows] = sphere_to_lonlat(points[rows], convention=name)
+        for k in np.flatnonzero([not isinstance(c, str) for c in convention]):
+            rows = np.flatnonzero(owner == k)  # an unwrapped track: continued from its start
+            lon[rows], lat[rows] = sphere_to_lonlat(points[rows], convention=convention[k])
         out[columns[0]], out[columns[1]] = lon, lat
         if axis.origin is not None:
             out["speed_km_h"] = speed * EARTH_RADIUS_KM * 3.6e12 / axis.nanoseconds
         else:
             out["speed_km_per_time_unit"] = speed * EARTH_RADIUS_KM
     elif args.quat:
-        q = matrices_to_quaternions(out_points)
+        q = _continuous(matrices_to_quaternions(points, continuous=False), owner)
         for k, name in enumerate(columns):
             out[name] = q[:, k]
         out[f"speed_rad_per_{axis.unit}" if axis.origin is not None else "speed"] = speed
     else:
         for k, name in enumerate(columns):
-            out[name] = out_points[:, k]
+            out[name] = points[:, k]
         out[f"speed_per_{axis.unit}" if axis.origin is not None else "speed"] = speed
-    return pd.DataFrame(out)
+    return out, owner
+
+
+def _continuous(q, owner):
+    """Quaternion signs continuous along each track, the first with a non-negative scalar
+    part: ``matrices_to_quaternions(continuous=True)`` of every track at once."""
+    start = np.ones(len(q), dtype=bool)
+    start[1:] = owner[1:] != owner[:-1]
+    flip = np.empty(len(q), dtype=bool)  # the sign changes from the row before (or from +)
+    flip[1:] = np.sum(q[1:] * q[:-1], axis=-1) < 0
+    flip[start] = q[start, 3] < 0
+    flips = np.cumsum(flip)
+    before = (flips - flip)[start][np.cumsum(start) - 1]  # the changes of earlier tracks
+    return q * np.where((flips - before) % 2 == 1, -1.0, 1.0)[:, None]
+
+
+#: Characters that make pandas quote a CSV field.
+_QUOTED = (",", '"', "\n", "\r")
+
+
+def _csv_lines(frame) -> list[str] | None:
+    """The rows of ``frame`` as ``frame.to_csv(index=False, header=False)`` writes them,
+    one string per row, or ``None`` if a field would span lines.
+
+    Finite floats are written by ``float.__repr__``, the shortest round trip, which is
+    the text pandas writes, in half its time; strings and integers as they are.  Any
+    other column, a non-finite float or a string that pandas would quote: pandas.
+    """
+    columns = []
+    for name in frame.columns:
+        values = frame[name].to_numpy()
+        if values.dtype.kind == "f" and np.all(np.isfinite(values)):
+            columns.append(list(map(float.__repr__, values.tolist())))
+        elif values.dtype.kind in "iu":
+            columns.append(list(map(str, values.tolist())))
+        elif values.dtype.kind in "OU" and all(type(v) is str for v in values.tolist()):
+            strings = values.tolist()
+            if any(c in v for v in set(strings) for c in _QUOTED) or "" in strings:
+                break
+            columns.append(strings)
+        else:
+            break
+    else:
+        return [",".join(row) + "\n" for row in zip(*columns, strict=True)]
+    lines = frame.to_csv(index=False, header=False).splitlines(keepends=True)
+    return lines if len(lines) == len(frame) else None
+
+
+class _Output:
+    """OUTPUT, resampled and formatted a few dozen curves at a time as the fits arrive.
+
+    While a pool fits the tracks this process only waits: the curves that are done are
+    resampled (:func:`_resampled`, vectorised over them) and formatted as CSV lines in
+    the meantime, which costs a fraction of the time it takes after the fits.
+    :meth:`write` writes the rows in the order of the tracks, atomically.
+    """
+
+    #: Curves per resampling call.
+    EVERY = 64
+
+    def __init__(self, args, columns, prepared):
+        self.args, self.columns, self.prepared = args, columns, prepared
+        self.csv = not _is_parquet(args.out)
+        self.pending: list[int] = []
+        self.curves: dict[int, BezierCurve] = {}
+        self.frames: list = []
+        self.lines: list = []  # per frame its CSV lines, or None if a field spans lines
+        self.where: dict[int, tuple[int, int, int]] = {}  # track: frame, first row, end
+
+    def add(self, k: int, curve: BezierCurve) -> None:
+        self.pending.append(k)
+        self.curves[k] = curve
+        if len(self.pending) >= self.EVERY:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.pending:
+            return
+        pd = _pandas()
+        tracks, self.pending = self.pending, []
+        args, split = self.args, self.prepared.split
+        conventions = [self.prepared.conventions[k] for k in tracks] if args.lonlat else None
+        out, owner = _resampled(args, [self.curves[k] for k in tracks], conventions, self.columns)
+        if args.id:  # the ids as the column holds them (its dtype kept)
+            out = {args.id: split.ids.take(np.asarray(tracks)[owner]), **out}
+        frame = pd.DataFrame(out)
+        ends = np.cumsum(np.bincount(owner, minlength=len(tracks)))
+        for k, start, end in zip(tracks, np.r_[0, ends[:-1]], ends, strict=True):
+            self.where[k] = (len(self.frames), int(start), int(end))
+        self.frames.append(frame)
+        if self.csv:
+            self.lines.append(_csv_lines(frame))
+
+    def write(self, order: list[int]) -> int:
+        """Write the rows of the tracks ``order``, in that order; returns their number."""
+        pd = _pandas()
+        self.flush()
+        args = self.args
+        if not self.frames:
+            empty = pd.DataFrame(
+                columns=[*([args.id] if args.id else []), args.time, *self.columns]
+            )
+            frames = [empty]
+        elif self.csv and all(lines is not None for lines in self.lines):
+            pieces = [self.frames[0].head(0).to_csv(index=False)]
+            for k in order:
+                frame, start, end = self.where[k]
+                pieces.extend(self.lines[frame][start:end])
+            text = "".join(pieces).encode()
+            write_atomically(args.out, lambda f: f.write(text))
+            return len(pieces) - 1
+        else:
+            frames = [self.frames[f].iloc[a:b] for f, a, b in map(self.where.get, order)]
+        table = pd.concat(frames, ignore_index=True)
+        if self.csv:
+            write_atomically(args.out, lambda f: table.to_csv(f, index=False))
+        else:
+            write_atomically(args.out, lambda f: table.to_parquet(f, index=False))
+        return len(table)
 
 
 class _Refused:
@@ -488,6 +763,10 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
             matplotlib.use("Agg")
         except ImportError:
             raise UsageError("--plot needs matplotlib: pip install 'casteljau[plot]'") from None
+    if args.scheduler is None and args.workers != 1 and _large(args.input):
+        from .many.executors import start_server
+
+        start_server()  # the pool's processes start while pandas reads the table
     pd = _pandas()
     args.every_ns = args.every_float = None
     if args.every is not None:
@@ -532,57 +811,39 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
             f"INPUT has no column {missing[0]!r}; its columns are "
             + ", ".join(map(str, table.columns))
         )
-    if args.id:
-        groups = list(table.groupby(args.id, sort=False, dropna=False))
-    else:
-        groups = [(None, table)]
-    progress = _Progress(len(groups))
-    results, tables, data, times = {}, [], {}, {}
+    prepared = _prepare(args, table, columns, manifold)
+    split = prepared.split
+    progress = _Progress(len(split))
     skipped = 0
+    outcomes, labels, tracks = {}, {}, []
+    output = _Output(args, columns, prepared)
     try:
-        tracks, prepared = [], {}
-        for key, frame in groups:
-            key = key[0] if isinstance(key, tuple) and len(key) == 1 else key
-            name = "the table" if key is None else f"track {key}"
-            try:
-                raw, points, convention = _prepare_track(args, frame, columns, manifold)
-            except TrackError as err:
+        for k in range(len(split)):
+            if k in prepared.refused:
                 skipped += 1
-                progress.write(f"casteljau fit: skipped {name}: {err}")
+                progress.write(f"casteljau fit: skipped {prepared.name(k)}: {prepared.refused[k]}")
                 progress.step(True)
                 continue
-            label = "track" if key is None else str(key)
-            prepared[label] = (key, name, raw, points, convention)
-            tracks.append({"id": label, "t": raw, "data": points})
-        outcomes = {}
+            rows = split.rows(k)
+            labels[prepared.label(k)] = k
+            tracks.append(
+                {"id": prepared.label(k), "t": split.fit_times(k), "data": prepared.points[rows]}
+            )
         for label, outcome in _fit_all(args, manifold, tracks):
-            outcomes[label] = outcome
+            k = labels[label]
+            outcomes[k] = outcome
             if isinstance(outcome, _Refused):
-                progress.write(f"casteljau fit: skipped {prepared[label][1]}: {outcome.reason}")
+                progress.write(f"casteljau fit: skipped {prepared.name(k)}: {outcome.reason}")
+            else:
+                output.add(k, outcome if isinstance(outcome, BezierCurve) else outcome.curve)
             progress.step(isinstance(outcome, _Refused))
     finally:
         progress.close()
-    for label, (key, _, raw, points, convention) in prepared.items():
-        outcome = outcomes[label]
-        if isinstance(outcome, _Refused):
-            skipped += 1
-            continue
-        curve = outcome if isinstance(outcome, BezierCurve) else outcome.curve
-        out = _resampled(args, curve, columns, convention)
-        if args.id:
-            out.insert(0, args.id, key)
-        tables.append(out)
-        results[label], data[label] = outcome, points
-        times[label] = curve.time_axis.to_float(raw)
-    if tables:
-        output = pd.concat(tables, ignore_index=True)
-    else:
-        output = pd.DataFrame(columns=[*([args.id] if args.id else []), args.time, *columns])
+    fitted = [k for k in labels.values() if not isinstance(outcomes[k], _Refused)]
+    skipped += len(labels) - len(fitted)
+    results = {prepared.label(k): outcomes[k] for k in fitted}
     try:
-        if _is_parquet(args.out):
-            write_atomically(args.out, lambda f: output.to_parquet(f, index=False))
-        else:
-            write_atomically(args.out, lambda f: output.to_csv(f, index=False))
+        rows = output.write(fitted)
     except ImportError as err:
         raise UsageError(f"writing Parquet needs pyarrow ({err}): pip install pyarrow") from None
     except OSError as err:
@@ -592,10 +853,14 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
 
         save(results, args.curves)
     if args.plot is not None and results:
+        data = {prepared.label(k): prepared.points[split.rows(k)] for k in fitted}
+        times = {
+            prepared.label(k): output.curves[k].time_axis.to_float(split.fit_times(k))
+            for k in fitted
+        }
         _plot(args, results, data, times, manifold)
     print(
-        f"casteljau fit: {len(results)} fitted, {skipped} skipped, {len(output)} rows "
-        f"to {args.out}",
+        f"casteljau fit: {len(results)} fitted, {skipped} skipped, {rows} rows to {args.out}",
         file=sys.stderr,
     )
     return 0 if skipped == 0 and results else 1
