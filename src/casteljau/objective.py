@@ -318,31 +318,38 @@ class FittingProblem:
         level-by-level backward pass first needs it: compiled trees sum as they go)."""
         return segment_sum_matrix(self._segment[self._on_knot[0]], self.layout.n_segments)
 
+    def _plan(self, data_only: bool) -> tuple:
+        """``(n, tree, knot, knot_segment, slot, tree_segment, tree_u)`` of the sites (all, or
+        the data's): made once, so that every evaluation passes the same arrays (a
+        manifold may keep what it derives from them, see ``Euclidean.fused_bezier``)."""
+        key = "_plan_data" if data_only else "_plan_all"
+        plan = self.__dict__.get(key)
+        if plan is None:
+            tree, knot, knot_segment, slot = self._on_knot
+            segment, u = self._sites
+            if data_only:
+                n_acc = self.n_acceleration
+                tree, knot = tree[tree >= n_acc] - n_acc, knot - n_acc
+                segment, u = segment[n_acc:], u[n_acc:]
+            plan = (len(u), tree, knot, knot_segment, slot, segment[tree], u[tree])
+            self.__dict__[key] = plan
+        return plan
+
     def _evaluate(self, control: Array, data_only: bool = False):
         """The curve at every site (``data_only``: at the data times only) and the backward
         pass of a cotangent there to ``control`` (:func:`~casteljau.curve.bezier_with_adjoint`;
         data sites on a knot read their control point directly)."""
-        tree, knot, knot_segment, slot = self._on_knot
-        segment, u = self._sites
-        n_acc = self.n_acceleration
-        if data_only:
-            tree, knot = tree[tree >= n_acc] - n_acc, knot - n_acc
-            segment, u = segment[n_acc:], u[n_acc:]
+        n, tree, knot, knot_segment, slot, tree_segment, tree_u = self._plan(data_only)
+        segment_sum = None if data_only else lambda: self._segment_sum
         if len(knot) == 0:
-            return bezier_with_adjoint(
-                self.base, control, segment, u, None if data_only else lambda: self._segment_sum
-            )
-        points = np.empty((len(u), *control.shape[2:]))
+            return bezier_with_adjoint(self.base, control, tree_segment, tree_u, segment_sum)
+        points = np.empty((n, *control.shape[2:]))
         points[knot] = control[knot_segment, slot]
         if len(tree) == 0:
             backward_tree = None
         else:
             points[tree], backward_tree = bezier_with_adjoint(
-                self.base,
-                control,
-                segment[tree],
-                u[tree],
-                None if data_only else lambda: self._segment_sum,
+                self.base, control, tree_segment, tree_u, segment_sum
             )
 
         def backward(cotangent: Array) -> Array:

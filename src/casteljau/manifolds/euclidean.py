@@ -69,12 +69,7 @@ class Euclidean(Manifold):
         # product forward and its transpose backward, instead of K levels of geodesics.
         control = np.asarray(control, dtype=float)
         n, width = control.shape[0], control.shape[1]
-        u = np.asarray(u, dtype=float)
-        columns = np.asarray(segment)[:, None] * width + np.arange(width)
-        rows = np.repeat(np.arange(len(u)), width)
-        evaluation = sparse.csr_matrix(
-            (bernstein(width - 1, u).ravel(), (rows, columns.ravel())), shape=(len(u), n * width)
-        )
+        evaluation = self._evaluation_matrix(segment, u, n, width)
         points = evaluation @ control.reshape(n * width, -1)
 
         def backward(cotangent: Array) -> Array:
@@ -82,6 +77,28 @@ class Euclidean(Manifold):
             return (evaluation.T @ cotangent).reshape(control.shape)
 
         return points.reshape(len(u), *control.shape[2:]), backward
+
+    def _evaluation_matrix(self, segment, u, n: int, width: int) -> sparse.csr_matrix:
+        """The sparse Bernstein evaluation at the sites ``(segment, u)``; the last one is kept,
+        since a fit passes the same site arrays to every evaluation (checked by identity, the
+        arrays held)."""
+        last = getattr(self, "_last_evaluation", None)
+        if last is not None and last[0] is segment and last[1] is u and last[2] == (n, width):
+            return last[3]
+        u_float = np.asarray(u, dtype=float)
+        columns = np.asarray(segment)[:, None] * width + np.arange(width)
+        rows = np.repeat(np.arange(len(u_float)), width)
+        evaluation = sparse.csr_matrix(
+            (bernstein(width - 1, u_float).ravel(), (rows, columns.ravel())),
+            shape=(len(u_float), n * width),
+        )
+        self._last_evaluation = (segment, u, (n, width), evaluation)
+        return evaluation
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state.pop("_last_evaluation", None)  # a cache, not part of the manifold
+        return state
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         return self._as_points(x)
