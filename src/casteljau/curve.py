@@ -431,12 +431,20 @@ class C1Layout:
         self.junction_index = junction
         self.stored = source >= 0
         self._gather = np.where(self.stored, source, 0)  # every slot's point (C¹ ones: any)
-        # the adjoint's sum of slot gradients into points (junctions sit in two slots)
+        # The adjoint sums slot gradients into free points: every free point sits in one
+        # slot, a free junction in two (the end of one segment, the start of the next).
         slots = np.flatnonzero(self.stored.ravel())
-        self._scatter = sparse.csr_matrix(
-            (np.ones(len(slots)), (source.ravel()[slots], slots)),
-            shape=(self.n_free + n + 1, n * (K + 1)),
-        )[: self.n_free]
+        points = source.ravel()[slots]
+        slots, points = slots[points < self.n_free], points[points < self.n_free]
+        order = np.argsort(points, kind="stable")
+        slots, points = slots[order], points[order]
+        first = np.searchsorted(points, np.arange(self.n_free))
+        twice = np.flatnonzero(np.bincount(points, minlength=self.n_free) == 2)
+        self._first_slot, self._twice, self._second_slot = (
+            slots[first],
+            twice,
+            slots[first[twice] + 1],
+        )
 
     def control_points(self, manifold: Manifold, free: Array, junctions: Array | None) -> Array:
         """All control points ``(n, K+1, *point_shape)`` from the free ones (and junctions)."""
@@ -479,8 +487,10 @@ class C1Layout:
                     )
                     grad[i - 1, 1] += manifold.to_tangent(control[i - 1, 1], w_minus)
                     grad[i, 0] += manifold.to_tangent(control[i, 0], w_p)
-        flat = grad.reshape(self._scatter.shape[1], -1)
-        return (self._scatter @ flat).reshape(self.n_free, *grad.shape[2:])
+        flat = grad.reshape(-1, *grad.shape[2:])
+        total = flat[self._first_slot]
+        total[self._twice] += flat[self._second_slot]
+        return total
 
     def free_points(self, control: Array) -> Array:
         """The free points among all control points (inverse of :meth:`control_points`)."""
