@@ -10,9 +10,10 @@ start-up and imports, reading the CSV, the times, the fits, resampling every cur
 in arrays (float hours and unit vectors of the tracks with at least 2 fixes, as the
 command fits them), with the command's options: ``lam`` (default ``gcv``, the
 command's), the default degree and knots, and the default pool.  It prints both wall
-times per repeat, their medians and the ratio of the medians; the load average shows
-how busy the machine was.  ``--limit`` takes the first N tracks of the file (written to
-a temporary CSV for the command).
+times per repeat, the CPU time of each (all its processes) and of the other processes
+of the machine meanwhile (other work slows either), their medians and the median of the
+ratios.  ``--limit`` takes the first N tracks of the file (written to a temporary CSV
+for the command).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from many_tracks import Usage  # beside this file
 
 import casteljau
 
@@ -46,23 +48,35 @@ def tracks_of(table) -> list[tuple[np.ndarray, np.ndarray]]:
     return out
 
 
-def run_command(path: Path, lam: str, workers: int | None, out: Path) -> float:
+def timed(run) -> tuple[float, float, float | None]:
+    """Wall time of ``run()``, the CPU time of this process and those it started, and the
+    CPU time other processes of the machine took meanwhile (None where unknown)."""
+    with Usage() as usage:
+        start = time.perf_counter()
+        run()
+        wall = time.perf_counter() - start
+    return wall, usage.cpu, usage.others
+
+
+def run_command(path: Path, lam: str, workers: int | None, out: Path) -> tuple:
     command = [sys.executable, "-m", "casteljau.cli", "fit", str(path), "--lonlat", "lon,lat"]
     command += ["--time", "time", "--id", "track_id", "--lam", lam, "--out", str(out)]
     if workers is not None:
         command += ["--workers", str(workers)]
-    start = time.perf_counter()
-    done = subprocess.run(command, capture_output=True, text=True)
-    wall = time.perf_counter() - start
-    if done.returncode not in (0, 1):  # 1: some tracks skipped (single fixes)
-        raise RuntimeError(f"casteljau fit failed:\n{done.stderr}")
-    return wall
+
+    def run():
+        done = subprocess.run(command, capture_output=True, text=True)
+        if done.returncode not in (0, 1):  # 1: some tracks skipped (single fixes)
+            raise RuntimeError(f"casteljau fit failed:\n{done.stderr}")
+
+    return timed(run)
 
 
-def run_many(tracks, lam: float | str, workers: int | None) -> float:
-    start = time.perf_counter()
-    casteljau.fit_many(casteljau.Sphere(2), tracks, lam=lam, workers=workers, progress=False)
-    return time.perf_counter() - start
+def run_many(tracks, lam: float | str, workers: int | None) -> tuple:
+    manifold = casteljau.Sphere(2)
+    return timed(
+        lambda: casteljau.fit_many(manifold, tracks, lam=lam, workers=workers, progress=False)
+    )
 
 
 def main(argv: list[str]) -> None:
@@ -96,11 +110,14 @@ def main(argv: list[str]) -> None:
         casteljau.fit(casteljau.Sphere(2), tracks[0][1], tracks[0][0], lam=lam)  # kernels
         start = time.perf_counter()
         subprocess.run([sys.executable, "-c", "import casteljau.cli, pandas"], check=True)
-        print(f"(a new process importing casteljau.cli and pandas: "
-              f"{time.perf_counter() - start:.2f} s, part of every command)\n")  # fmt: skip
-        print("| repeat | casteljau fit (s) | fit_many (s) | ratio | load before |")
-        print("| ---: | ---: | ---: | ---: | ---: |")
-        command, many = [], []
+        took = time.perf_counter() - start
+        print(f"(a new process importing casteljau.cli and pandas: {took:.2f} s, in every command)")
+        print(
+            "\n| repeat | casteljau fit (s) | fit_many (s) | ratio | CPU (s), command / "
+            "fit_many | other processes' CPU (s) meanwhile | load before |"
+        )
+        print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+        command, many, ratios = [], [], []
         for repeat in range(args.repeats):
             load = os.getloadavg()[0]
             out = Path(directory) / "out.csv"
@@ -110,12 +127,16 @@ def main(argv: list[str]) -> None:
             else:
                 many.append(run_many(tracks, lam, args.workers))
                 command.append(run_command(path, args.lam, args.workers, out))
-            ratio = command[-1] / many[-1]
+            (a, cpu_a, others_a), (b, cpu_b, others_b) = command[-1], many[-1]
+            ratios.append(a / b)
+            others = "" if others_a is None else f"{others_a:.0f} / {others_b:.0f}"
             print(
-                f"| {repeat + 1} | {command[-1]:.2f} | {many[-1]:.2f} | {ratio:.3f} | {load:.1f} |"
+                f"| {repeat + 1} | {a:.2f} | {b:.2f} | {a / b:.3f} | {cpu_a:.1f} / {cpu_b:.1f} "
+                f"| {others} | {load:.1f} |"
             )
-        a, b = statistics.median(command), statistics.median(many)
-        print(f"| median | {a:.2f} | {b:.2f} | {a / b:.3f} | |")
+        a = statistics.median(run[0] for run in command)
+        b = statistics.median(run[0] for run in many)
+        print(f"| median | {a:.2f} | {b:.2f} | {statistics.median(ratios):.3f} | | | |")
 
 
 if __name__ == "__main__":

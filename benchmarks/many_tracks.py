@@ -15,13 +15,14 @@ Data sets:
 ``--limit`` takes only the first N tracks of every set; ``--lam`` sets λ (a number or
 ``gcv``; default 10).  For each set and way of running it prints a markdown table of the
 wall time, tracks per second, the CPU time of this process and of the processes it
-started (sampled), the load average before the run (other work on the machine), the peak
-memory (the resident memory of this process and its children, sampled; ``fit_many``
-keeps only a summary of each result here), whether every track's cost equals the loop's
-to 1e-8 relative and the convergence flags agree; then the throughput of the pool over
-the loop's against 0.7 × cores, the memory one batch takes in-process (tracemalloc), and
-the measured per-track cost and Dask per-task overhead with the estimate for 10⁶ tracks
-on N workers that follows from them.
+started (sampled), the CPU time other processes took meanwhile (``/proc/stat``: other
+work on the machine, which slows a pool more than the loop), the load average before the
+run, the peak memory (the resident memory of this process and its children, sampled;
+``fit_many`` keeps only a summary of each result here), whether every track's cost
+equals the loop's to 1e-8 relative and the convergence flags agree; then the throughput
+of the pool over the loop's against 0.7 × cores, the memory one batch takes in-process
+(tracemalloc), and the measured per-track cost and Dask per-task overhead with the
+estimate for 10⁶ tracks on N workers that follows from them.
 """
 
 from __future__ import annotations
@@ -103,6 +104,17 @@ def synthetic_so3(n: int, seed: int = 1) -> list[tuple[np.ndarray, np.ndarray]]:
 # -- measuring -----------------------------------------------------------------------------
 
 
+def machine_cpu() -> float | None:
+    """CPU seconds all processes of the machine have used (Linux ``/proc/stat``), or None."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()[1:]
+    except OSError:
+        return None
+    user, nice, system, _idle, _iowait, irq, softirq, steal = map(int, fields[:8])
+    return (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+
+
 class Usage:
     """Peak resident memory (MB) and CPU time (s) of this process and its descendants.
 
@@ -133,6 +145,7 @@ class Usage:
         return total / 2**20
 
     def __enter__(self):
+        self.machine = machine_cpu()
         self.cpu = time.process_time()
         if self.psutil is not None:
             self.before = {c.pid for c in self.psutil.Process().children(recursive=True)}
@@ -155,6 +168,8 @@ class Usage:
             self.peak = max(self.peak, self._sample())
             # processes started during the run (a fork server running before is not)
             self.cpu += sum(c for pid, c in self.cpu_of.items() if pid not in self.before)
+        machine = machine_cpu()
+        self.others = None if machine is None else max(machine - self.machine - self.cpu, 0.0)
 
 
 def summary(result) -> tuple[float, bool] | str:
@@ -256,6 +271,7 @@ def measure(label, run, reference=None):
         "wall": wall,
         "rate": len(results) / wall,
         "cpu": usage.cpu,
+        "others": usage.others,
         "load": load,
         "peak": usage.peak,
         "failures": failures,
@@ -340,22 +356,25 @@ def bench_set(name, manifold, tracks, args, overhead):
             client.close()
             cluster.close()
     print(
-        "| method | wall (s) | tracks/s | CPU (s) | CPU / wall | load before | "
+        "| method | wall (s) | tracks/s | CPU (s) | CPU / wall | other CPU (s) | load before | "
         "peak memory (MB) | failures | costs = loop's |"
     )
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     for row in rows:
+        others = "" if row["others"] is None else f"{row['others']:.1f}"
         print(
             f"| {row['method']} | {row['wall']:.2f} | {row['rate']:.1f} | {row['cpu']:.1f} | "
-            f"{row['cpu'] / row['wall']:.2f} | {row['load']:.1f} | {row['peak']:.0f} | "
-            f"{row['failures']} | {row['same']} |"
+            f"{row['cpu'] / row['wall']:.2f} | {others} | {row['load']:.1f} | "
+            f"{row['peak']:.0f} | {row['failures']} | {row['same']} |"
         )
     if loops:
         ratios = [a["wall"] / b_["wall"] for a, b_ in zip(loops, pools, strict=True)]
         pool = statistics.median(ratios)
         verdict = "meets" if pool >= 0.7 * cores else "falls short of"
         walls = ", ".join(
-            f"{a['wall']:.1f}/{b_['wall']:.1f}" for a, b_ in zip(loops, pools, strict=True)
+            f"{a['wall']:.1f}/{b_['wall']:.1f}"
+            + ("" if a["others"] is None else f" (others {a['others']:.0f}/{b_['others']:.0f})")
+            for a, b_ in zip(loops, pools, strict=True)
         )
         print(
             f"\nThroughput of the default (a pool of {cores}) over the loop's: {pool:.2f} (median "
