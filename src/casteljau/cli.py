@@ -9,7 +9,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .curve import BezierCurve
+from .curve import BezierCurve, point_and_velocity
 from .io import write_atomically
 
 
@@ -440,23 +440,6 @@ def _resample_times(args, curves):
     return np.minimum(lo[owner] + step * index, hi[owner]), owner
 
 
-def _point_and_velocity(manifold, control, segment, u, h):
-    """Points and velocities: ``BezierCurve._point_and_velocity`` over many curves' segments."""
-    from .curve import gather_control
-
-    M = manifold
-    level = gather_control(control, segment)
-    velocity = None
-    for _ in range(control.shape[1] - 1):
-        a, b = level[:-1], level[1:]
-        uu = np.broadcast_to(u[None, :], M.batch_shape(a))
-        xi = None if velocity is None else velocity[:-1]
-        eta = None if velocity is None else velocity[1:]
-        velocity = M.differential_geodesic(a, b, uu, xi, eta, rate=np.ones(uu.shape))
-        level = M.geodesic(a, b, uu)
-    return level[0], M.expand(1.0 / h) * velocity[0]
-
-
 #: Evaluations per vectorised call of the resampling (bounds its memory, about 100 MB).
 _CHUNK = 1 << 16
 
@@ -492,7 +475,7 @@ def _evaluate_all(curves, times, owner):
         chunk = slice(start, start + _CHUNK)
         s, v = segment[chunk], u[chunk]
         points[chunk] = bezier_with_adjoint(manifold, control, s, v)[0]
-        at, velocity = _point_and_velocity(manifold, control, s, v, h[chunk])
+        at, velocity = point_and_velocity(manifold, control, s, v, h[chunk])
         speed[chunk] = manifold.norm(at, velocity)
     return points, speed
 

@@ -115,6 +115,26 @@ def bezier_with_adjoint(
     return levels[-1][0], backward
 
 
+def point_and_velocity(
+    manifold: Manifold, control: Array, segment: Array, u: Array, h: Array
+) -> tuple[Array, Array]:
+    r"""Points and velocities :math:`dB/dt` of composite curves at local times ``u`` of
+    ``segment`` (segments of length ``h``, one per evaluation), by De Casteljau with the
+    differential of every geodesic carried along (:meth:`BezierCurve._point_and_velocity`;
+    ``control`` may stack the segments of many curves)."""
+    M = manifold
+    level = gather_control(control, segment)
+    velocity = None
+    for _ in range(control.shape[1] - 1):
+        a, b = level[:-1], level[1:]
+        uu = np.broadcast_to(u[None, :], M.batch_shape(a))
+        xi = None if velocity is None else velocity[:-1]
+        eta = None if velocity is None else velocity[1:]
+        velocity = M.differential_geodesic(a, b, uu, xi, eta, rate=np.ones(uu.shape))
+        level = M.geodesic(a, b, uu)
+    return level[0], M.expand(1.0 / h) * velocity[0]
+
+
 def gather_control(control: Array, segment: Array) -> Array:
     """Level-major control points ``(K+1, S, *point_shape)`` of the segments ``segment``."""
     return np.moveaxis(control, 1, 0)[:, segment]
@@ -295,19 +315,9 @@ class BezierCurve(TimedCurve):
         (:meth:`Manifold.differential_geodesic`), the control points having none; the
         root's derivative is :math:`dB/du`, and :math:`dB/dt = (dB/du)/h_i`.
         """
-        M = self.manifold
         segment, u = locate(self.knots, t)
-        level = gather_control(self.control_points, segment)
-        velocity = None
-        for _ in range(self.degree):
-            a, b = level[:-1], level[1:]
-            uu = np.broadcast_to(u[None, :], M.batch_shape(a))
-            xi = None if velocity is None else velocity[:-1]
-            eta = None if velocity is None else velocity[1:]
-            velocity = M.differential_geodesic(a, b, uu, xi, eta, rate=np.ones(uu.shape))
-            level = M.geodesic(a, b, uu)
         h = np.diff(self.knots)[segment]
-        return level[0], M.expand(1.0 / h) * velocity[0]
+        return point_and_velocity(self.manifold, self.control_points, segment, u, h)
 
     def derivative(self, t: ArrayLike, extrapolate: bool = False) -> Array:
         r"""Velocity :math:`\mathbf B'(t)`, a tangent vector at :math:`\mathbf B(t)` per time.
