@@ -36,7 +36,7 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
     data = truth(t) + 0.08 * rng.standard_normal((40, 2))
     R2 = Euclidean(2)
     problem = FittingProblem(R2, data, t, **OPTIONS)
-    initial = problem.cost(problem.initial_point())
+    initial = problem.cost(problem.initial_point(tangent=False))
     result = casteljau.fit(R2, data, t, **OPTIONS)
 
     splines = [make_smoothing_spline(t, data[:, k], lam=1 / (2 * LAM)) for k in range(2)]
@@ -64,6 +64,7 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
         "gap_to_scipy": gap,
         "error_data": err_data,
         "error_fit": err_fit,
+        "result": result,
     }
 
 

@@ -62,7 +62,7 @@ def main(verbose: bool = True) -> dict:
 
     options = dict(lam=200.0, segments=4, samples=201)
     problem = FittingProblem(gr, data, mu, **options)
-    initial = problem.cost(problem.initial_point())
+    initial = problem.cost(problem.initial_point(tangent=False))
     result = casteljau.fit(gr, data, mu, **options)
     through = casteljau.interpolate(gr, data, mu, samples=201)
 

@@ -49,7 +49,7 @@ def main(verbose: bool = True) -> dict:
 
     options = dict(lam=10.0, segments=8, samples=801)
     problem = FittingProblem(h2, data, t, **options)
-    initial = problem.cost(problem.initial_point())
+    initial = problem.cost(problem.initial_point(tangent=False))
     result = casteljau.fit(h2, data, t, **options)
 
     s = np.linspace(t[0], t[-1], 300)

@@ -45,7 +45,7 @@ def main(verbose: bool = True) -> dict:
 
     options = dict(lam=30.0, segments=6, samples=301)
     problem = FittingProblem(SO4, data, t, **options)
-    initial = problem.cost(problem.initial_point())
+    initial = problem.cost(problem.initial_point(tangent=False))
     result = casteljau.fit(SO4, data, t, **options)
 
     s = np.linspace(t[0], t[-1], 200)

@@ -48,7 +48,7 @@ def main(verbose: bool = True) -> dict:
 
     options = dict(lam=50.0, segments=8, samples=401)
     problem = FittingProblem(se3, data, t, **options)
-    initial = problem.cost(problem.initial_point())
+    initial = problem.cost(problem.initial_point(tangent=False))
     result = casteljau.fit(se3, data, t, **options)
 
     s = np.linspace(t[0], t[-1], 300)

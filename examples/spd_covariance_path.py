@@ -48,7 +48,7 @@ def main(verbose: bool = True) -> dict:
 
     options = dict(lam=20.0, segments=6, samples=401)
     problem = FittingProblem(m, data, t, **options)
-    initial = problem.cost(problem.initial_point())
+    initial = problem.cost(problem.initial_point(tangent=False))
     result = casteljau.fit(m, data, t, **options)
 
     s = np.linspace(t[0], t[-1], 200)

@@ -59,7 +59,7 @@ def main(verbose: bool = True, out: str | None = None, path=None, season: int = 
         data = casteljau.lonlat_to_sphere(lon, lat)
         result = casteljau.fit(S2, data, times)  # ISO strings as they are; λ by GCV
         problem = result.problem  # at the chosen λ
-        initial += problem.cost(problem.initial_point())
+        initial += problem.cost(problem.initial_point(tangent=False))
         final += result.cost
         iterations += result.iterations
         results[key] = result

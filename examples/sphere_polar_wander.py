@@ -29,7 +29,7 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
     result = casteljau.fit(S2, poles, t_all, **OPTIONS)
     problem = result.problem  # at the chosen λ
     t = problem.t  # the distinct ages (the problem merged the repeated ones)
-    initial = problem.cost(problem.initial_point())
+    initial = problem.cost(problem.initial_point(tangent=False))
 
     residual = np.degrees(S2.dist(result.curve(t_all), poles))
     if verbose:

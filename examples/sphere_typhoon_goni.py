@@ -33,7 +33,7 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
     S2 = Sphere(2)
     result = casteljau.fit(S2, data, t, **OPTIONS)
     problem = result.problem  # at the chosen λ
-    initial = problem.cost(problem.initial_point())
+    initial = problem.cost(problem.initial_point(tangent=False))
 
     residual_km = S2.dist(result.curve(t), data) * EARTH_KM
     s = np.linspace(t[0], t[-1], 400)

@@ -34,3 +34,19 @@ def test_interpolation_is_the_natural_cubic_spline():
     s = np.linspace(0, 5, 801)
     expected = CubicSpline(t, data, bc_type="natural")(s)
     np.testing.assert_allclose(result.curve(s), expected, atol=1e-4)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_default_start_of_a_fit_is_the_smoothing_spline(seed):
+    """On ℝⁿ the flat model is the problem: the default start (its optimum in the tangent
+    space) is already scipy's smoothing spline, and the solver keeps it."""
+    from casteljau import FittingProblem
+
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(0.2, 2.0, 40))
+    y = np.stack([np.sin(t), np.cos(0.3 * t)], -1) + 0.1 * rng.standard_normal((40, 2))
+    problem = FittingProblem(Euclidean(2), y, t, lam=4.0)
+    start = problem.curve(problem.initial_point())
+    grid = np.linspace(t[0], t[-1], 500)
+    exact = make_smoothing_spline(t, y, lam=1 / (2 * 4.0))(grid)
+    assert np.max(np.abs(start(grid) - exact)) < 1e-9 * np.ptp(y)

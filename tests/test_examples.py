@@ -19,10 +19,10 @@ def test_example_runs_and_improves(path):
         pytest.skip(f"{path.name}: its data file is absent")
     assert np.isfinite(out["final_cost"])
     assert out["final_cost"] < out["initial_cost"]
-    # it optimised: iterations, or for λ by GCV nonlinear fits (the last of which may
-    # start at the flat model's prediction, already converged)
-    search = getattr(out.get("result"), "lam_search", None)
-    assert out["iterations"] > 0 or (search is not None and search.fits > 0)
+    # it optimised: iterations, or a start that was already converged (on ℝⁿ the default
+    # start is the optimum; by GCV the last fit starts at the flat model's prediction)
+    result = out.get("result")
+    assert out["iterations"] > 0 or (result is not None and result.converged)
     if "error_fit" in out:  # the fitted curve is closer to the truth than the raw data
         assert out["error_fit"] < out["error_data"]
 

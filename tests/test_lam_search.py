@@ -255,3 +255,37 @@ def test_a_very_short_segment_does_not_move_the_search_range():
         trace = scipy_hat_trace(times, lam_scipy)
         best = min(best, rss / len(t) / (1 - trace / len(t)) ** 2)
     assert result.lam_search.score <= best * (1 + 1e-9)
+
+
+def test_criterion_on_junction_rows_is_the_one_on_the_whole_curve():
+    """With knots at the data, the criterion maps only the junctions of its Newton step
+    (``FittingProblem._data_rows``): the residuals are those of the whole predicted curve."""
+    from casteljau.lam_search import _Criterion
+
+    M, data = _sphere_data(m=25)
+    t = np.sort(np.random.default_rng(5).uniform(0, 30, 25))
+    problem = casteljau.FittingProblem(M, data, t, lam=3.0)
+    assert problem._data_rows is not None
+    criterion = _Criterion(problem, "gcv", None, 0)
+    criterion.linearise(problem.initial_point(tangent=False))
+    for lam in (0.1, 3.0, 300.0):
+        step = criterion(lam)[2]
+        whole = problem.residuals(criterion.point(step))
+        np.testing.assert_allclose(criterion._residuals(step), whole, rtol=1e-12, atol=1e-15)
+    # data between the knots: no shortcut
+    assert casteljau.FittingProblem(M, data, t, lam=3.0, segments=6)._data_rows is None
+
+
+def test_the_search_returns_no_fit_that_scores_clearly_worse_than_another():
+    """Every fit of the search is scored by its own residuals; the result is never one
+    that scores worse than another fit by more than ACTUAL_MARGIN."""
+    from casteljau.lam_search import ACTUAL_MARGIN, _Criterion
+
+    M, data = _sphere_data(m=40, noise=0.02)
+    t = np.sort(np.random.default_rng(2).uniform(0, 20, 40))
+    result = casteljau.fit(M, data, t)
+    search = result.lam_search
+    for lam in search.choices:
+        other = casteljau.fit(M, data, t, lam=float(lam))
+        score = _Criterion(other.problem, "gcv", None, 0).actual(other)
+        assert search.score <= score * (1 + ACTUAL_MARGIN) * (1 + 1e-9)

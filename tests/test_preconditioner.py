@@ -188,7 +188,7 @@ def test_compiled_band_assembly_is_the_numpy_one(degree, interpolation, n, rule,
 def test_preconditioner_is_the_dense_one_with_projection(degree, interpolation, n, rule):
     S2 = Sphere(2)
     problem = uneven_problem(S2, degree, interpolation, n, seed=1, rule=rule)
-    x = problem.initial_point()
+    x = problem.initial_point(tangent=False)
     g = problem.gradient(x)
     reference = dense_preconditioner(problem, x, g)
     scale = np.max(np.abs(reference))
@@ -200,7 +200,7 @@ def test_preconditioner_is_the_dense_one_with_projection(degree, interpolation, 
 @pytest.mark.parametrize("interpolation", [False, True])
 def test_one_preconditioned_step_solves_the_euclidean_problem(degree, interpolation, rule):
     problem = uneven_problem(Euclidean(3), degree, interpolation, n=8, seed=2, rule=rule)
-    x = problem.initial_point()
+    x = problem.initial_point(tangent=False)
     step = x - problem.preconditioner(x, problem.gradient(x))
     g0, g1 = problem.gradient(x), problem.gradient(step)
     assert np.max(np.abs(g1)) < 1e-7 * np.max(np.abs(g0))
@@ -222,7 +222,7 @@ def test_chain_of_neighbour_transports_is_exact_on_one_subspace(degree, rule):
     rng = np.random.default_rng(3)
     gr, data = scrambled_subspace(3 * 5 + 2, rng)  # the data count of uneven_problem
     problem = uneven_problem(gr, degree, False, n=5, seed=3, data=data, rule=rule)
-    x = problem.initial_point()
+    x = problem.initial_point(tangent=False)
     assert not uses_projection(gr)
     g = gr.random_tangent(x, rng)
     reference = dense_preconditioner(problem, x, g)
@@ -248,7 +248,7 @@ def _transports_per_application(segments: int) -> int:
     t = np.linspace(0.0, 1.0, segments + 1)
     data = gr.exp(np.broadcast_to(base, (segments + 1, 5, 2)), t[:, None, None] * v)
     problem = FittingProblem(gr, data, t, lam=10.0, samples=3 * segments + 1)
-    x = problem.initial_point()
+    x = problem.initial_point(tangent=False)
     g = gr.random_tangent(x, rng)
     CountingGrassmann.moved = 0
     problem.preconditioner(x, g)
@@ -307,7 +307,7 @@ def test_chain_sweeps_with_identity_transport_are_the_banded_solve(tabulate, mon
 
     monkeypatch.setattr(pre, "TABULATE", 16 if tabulate else 0)
     problem = uneven_problem(Euclidean(3), 3, False, n=7, seed=6)
-    x = problem.initial_point()
+    x = problem.initial_point(tangent=False)
     g = np.random.default_rng(6).standard_normal(x.shape)
     flat = problem._flat
     np.testing.assert_allclose(
@@ -321,7 +321,7 @@ def test_tabulated_and_stepwise_transports_agree(monkeypatch):
 
     H2 = Hyperbolic(2)
     problem = uneven_problem(H2, 3, False, n=4, seed=7)
-    x = problem.initial_point()
+    x = problem.initial_point(tangent=False)
     g = problem.gradient(x)
     tabulated = problem.preconditioner(x, g)
     monkeypatch.setattr(pre, "TABULATE", 0)
@@ -382,7 +382,7 @@ def test_banded_hessian_with_segments_shorter_than_the_sample_step(degree, lam, 
     hessian = hessian.toarray() if hasattr(hessian, "toarray") else np.asarray(hessian)
     np.testing.assert_allclose(hessian, reference, rtol=0, atol=1e-11 * np.max(np.abs(reference)))
     if lam > 0:  # (at λ = 0 the ridge decides: H is singular)
-        x = problem.initial_point()
+        x = problem.initial_point(tangent=False)
         g0 = problem.gradient(x)
         g1 = problem.gradient(x - problem.preconditioner(x, g0))
         assert np.max(np.abs(g1)) < 1e-6 * np.max(np.abs(g0))
@@ -395,7 +395,7 @@ def test_mixed_product_goes_along_the_chain():
 
     M = Product(Sphere(2), SPD(2))
     problem = uneven_problem(M, 3, False, n=4, seed=9)
-    x = problem.initial_point()
+    x = problem.initial_point(tangent=False)
     g = problem.gradient(x)
     z = problem.preconditioner(x, g)
     np.testing.assert_allclose(M.to_tangent(x, z), z, atol=1e-10 * np.max(np.abs(z)))

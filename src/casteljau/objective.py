@@ -494,8 +494,9 @@ class FittingProblem:
     def initial_point(self, tangent: bool = True) -> Array:
         r"""Where a fit starts by default, as free points.
 
-        Fitting, with every datum within :data:`TANGENT_START_RADIUS` of the middle one
-        :math:`q`: the optimum of the flat model in :math:`T_q\mathcal M`, mapped back
+        Fitting, with every datum well inside the injectivity domain of the middle one
+        :math:`q` (:meth:`_tangent_start`): the optimum of the flat model in
+        :math:`T_q\mathcal M`, mapped back
         (:meth:`_tangent_start`; on ℝⁿ the solution itself).  Otherwise, and for
         interpolation, or with ``tangent=False``: a C¹ curve through (near) the data
         (:func:`initial.start_curve`), which depends on no λ.
@@ -518,7 +519,10 @@ class FittingProblem:
         ``H``; the start is :math:`\exp_q z`.  Its error is of the order of the curvature
         times the data's spread squared: one Newton step less than from a curve through
         the data, at the cost of one banded solve.  ``None`` for interpolation, a singular
-        ``H`` (λ = 0), or data beyond :data:`TANGENT_START_RADIUS` of :math:`q`.
+        ``H`` (λ = 0), or data closer to the cut locus of :math:`q` than half its margin at
+        :math:`q` itself (:meth:`~casteljau.manifolds.Manifold.cut_locus_margin`: beyond a
+        quarter circle on the unit sphere, a rotation by π/2 on SO(n), principal angles of
+        π/4 on the Grassmannian; never on ℝⁿ or a Hadamard manifold).
         """
         if self.interpolation or not self.flat_model.definite(self.lam):
             return None
@@ -529,7 +533,8 @@ class FittingProblem:
                 v = M.log(q, data)
             except ValueError:
                 return None
-            if not (np.all(np.isfinite(v)) and np.all(M.norm(q, v) <= TANGENT_START_RADIUS)):
+            reach = 0.5 * float(np.max(M.cut_locus_margin(q[:1], q[:1])))
+            if not (np.all(np.isfinite(v)) and np.all(M.cut_locus_margin(q, data) >= reach)):
                 return None
         n_acc, K = self.n_acceleration, self.degree
         segment, u = self._segment[n_acc:], self._u[n_acc:]
@@ -746,10 +751,6 @@ class FittingProblem:
 
 #: Distance (radians) to the cut locus below which the objective is not evaluated.
 CUT_LOCUS_MARGIN = 1e-3
-
-#: Largest distance of a datum from the middle one for the tangent-space start: within it
-#: (a quarter of a great circle on the unit sphere) one tangent space is a faithful chart.
-TANGENT_START_RADIUS = np.pi / 2
 
 
 def _knots(
