@@ -9,6 +9,7 @@ control points through the adjoint differentials of every geodesic in it.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -440,21 +441,31 @@ class C1Layout:
         self.source = source
         self.junction_index = junction
         self.stored = source >= 0
-        self._gather = np.where(self.stored, source, 0)  # every slot's point (C¹ ones: any)
-        # The adjoint sums slot gradients into free points: every free point sits in one
-        # slot, a free junction in two (the end of one segment, the start of the next).
+
+    @cached_property
+    def _gather(self) -> Array:
+        """Every slot's point (the C¹ ones: any), for :meth:`control_points`."""
+        return np.where(self.stored, self.source, 0)
+
+    @cached_property
+    def _scatter(self) -> tuple[Array, Array, Array]:
+        """``(first slot of every free point, the free points in two slots, their second
+        slot)``, for :meth:`adjoint`: every free point sits in one slot, a free junction in
+        two (the end of one segment, the start of the next)."""
         slots = np.flatnonzero(self.stored.ravel())
-        points = source.ravel()[slots]
+        points = self.source.ravel()[slots]
         slots, points = slots[points < self.n_free], points[points < self.n_free]
         order = np.argsort(points, kind="stable")
         slots, points = slots[order], points[order]
         first = np.searchsorted(points, np.arange(self.n_free))
         twice = np.flatnonzero(np.bincount(points, minlength=self.n_free) == 2)
-        self._first_slot, self._twice, self._second_slot = (
-            slots[first],
-            twice,
-            slots[first[twice] + 1],
-        )
+        return slots[first], twice, slots[first[twice] + 1]
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        for derived in ("_gather", "_scatter"):  # rebuilt from ``source`` when needed
+            state.pop(derived, None)
+        return state
 
     def control_points(self, manifold: Manifold, free: Array, junctions: Array | None) -> Array:
         """All control points ``(n, K+1, *point_shape)`` from the free ones (and junctions)."""
@@ -497,9 +508,10 @@ class C1Layout:
                     )
                     grad[i - 1, 1] += manifold.to_tangent(control[i - 1, 1], w_minus)
                     grad[i, 0] += manifold.to_tangent(control[i, 0], w_p)
+        first, twice, second = self._scatter
         flat = grad.reshape(-1, *grad.shape[2:])
-        total = flat[self._first_slot]
-        total[self._twice] += flat[self._second_slot]
+        total = flat[first]
+        total[twice] += flat[second]
         return total
 
     def free_points(self, control: Array) -> Array:

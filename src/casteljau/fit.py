@@ -138,7 +138,7 @@ def fit(
         segments=segments,
         panels=panels,
     )
-    # an automatic λ starts at the problem's own scale (lam_search), not at the λ = 1 above
+    # an automatic λ picks its own start (the curve through the data), not one at λ = 1
     x0 = None if choice is not None and init is None else start_point(problem, init)
     if choice is not None:
         return select_lam(

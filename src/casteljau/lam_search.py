@@ -205,6 +205,8 @@ class _Criterion:
 
     # the point the flat model is linearised at, with the gradients of A and D there
     def linearise(self, x: Array) -> None:
+        if x is self.at:  # already (k-fold's actual() linearises at the fit it scores)
+            return
         p = self.problem
         self.at = x
         self.grad_acc, self.grad_data = p.gradient_parts(x)
@@ -221,13 +223,8 @@ class _Criterion:
         return self.problem.manifold.exp(self.at, step)
 
     def _residuals(self, step: Array) -> Array:
-        """The residuals at every input point of the prediction ``exp_x(step)``; with the
-        data on free points (:attr:`FittingProblem._data_rows`) only those are mapped."""
-        p, rows = self.problem, self.problem._data_rows
-        if rows is None:
-            return p._residuals_unchecked(self.point(step))
-        at = p.base.exp(self.at[rows], step[rows])
-        return p.base.dist(at[p.input_index], p.input_data)
+        """The residuals at every input point of the prediction ``exp_x(step)``."""
+        return self.problem._residuals_unchecked(self.at, step)
 
     def trace(self, lam: float) -> float:
         return self.influence.trace(lam)

@@ -316,30 +316,32 @@ class FittingProblem:
     def _segment_sum(self):
         """The sparse map that sums per-evaluation cotangents into segments (built when the
         level-by-level backward pass first needs it: compiled trees sum as they go)."""
-        return segment_sum_matrix(self._segment[self._on_knot[0]], self.layout.n_segments)
+        return segment_sum_matrix(self._plan_all[5], self.layout.n_segments)
 
-    def _plan(self, data_only: bool) -> tuple:
-        """``(n, tree, knot, knot_segment, slot, tree_segment, tree_u)`` of the sites (all, or
-        the data's): made once, so that every evaluation passes the same arrays (a
-        manifold may keep what it derives from them, see ``Euclidean.fused_bezier``)."""
-        key = "_plan_data" if data_only else "_plan_all"
-        plan = self.__dict__.get(key)
-        if plan is None:
-            tree, knot, knot_segment, slot = self._on_knot
-            segment, u = self._sites
-            if data_only:
-                n_acc = self.n_acceleration
-                tree, knot = tree[tree >= n_acc] - n_acc, knot - n_acc
-                segment, u = segment[n_acc:], u[n_acc:]
-            plan = (len(u), tree, knot, knot_segment, slot, segment[tree], u[tree])
-            self.__dict__[key] = plan
-        return plan
+    @cached_property
+    def _plan_all(self) -> tuple:
+        """``(n, tree, knot, knot_segment, slot, tree_segment, tree_u)`` of all the sites:
+        made once, so that every evaluation passes the same arrays (a manifold may keep
+        what it derives from them, see ``Euclidean.fused_bezier``)."""
+        tree, knot, knot_segment, slot = self._on_knot
+        segment, u = self._sites
+        return len(u), tree, knot, knot_segment, slot, segment[tree], u[tree]
+
+    @cached_property
+    def _plan_data(self) -> tuple:
+        """:attr:`_plan_all` of the data sites alone (indices relative to the first)."""
+        tree, knot, knot_segment, slot = self._on_knot
+        n_acc = self.n_acceleration
+        segment, u = self._sites[0][n_acc:], self._sites[1][n_acc:]
+        tree = tree[tree >= n_acc] - n_acc
+        return len(u), tree, knot - n_acc, knot_segment, slot, segment[tree], u[tree]
 
     def _evaluate(self, control: Array, data_only: bool = False):
         """The curve at every site (``data_only``: at the data times only) and the backward
         pass of a cotangent there to ``control`` (:func:`~casteljau.curve.bezier_with_adjoint`;
         data sites on a knot read their control point directly)."""
-        n, tree, knot, knot_segment, slot, tree_segment, tree_u = self._plan(data_only)
+        plan = self._plan_data if data_only else self._plan_all
+        n, tree, knot, knot_segment, slot, tree_segment, tree_u = plan
         segment_sum = None if data_only else lambda: self._segment_sum
         if len(knot) == 0:
             return bezier_with_adjoint(self.base, control, tree_segment, tree_u, segment_sum)
@@ -371,6 +373,9 @@ class FittingProblem:
             "rule",
             "_sites",
             "_on_knot",
+            "_plan_all",
+            "_plan_data",
+            "_data_rows",
             "_segment_sum",
             "flat_model",
             "_flat",
@@ -495,8 +500,7 @@ class FittingProblem:
         r"""Where a fit starts by default, as free points.
 
         Fitting, with every datum well inside the injectivity domain of the middle one
-        :math:`q` (:meth:`_tangent_start`): the optimum of the flat model in
-        :math:`T_q\mathcal M`, mapped back
+        :math:`q`: the optimum of the flat model in :math:`T_q\mathcal M`, mapped back
         (:meth:`_tangent_start`; on ℝⁿ the solution itself).  Otherwise, and for
         interpolation, or with ``tangent=False``: a C¹ curve through (near) the data
         (:func:`initial.start_curve`), which depends on no λ.
@@ -728,10 +732,17 @@ class FittingProblem:
             return np.zeros(len(self.input_data))
         return self._residuals_unchecked(self._check_x(x))
 
-    def _residuals_unchecked(self, x: Array) -> Array:
+    def _residuals_unchecked(self, x: Array, step: Array | None = None) -> Array:
+        """:meth:`residuals` of ``x``, or with ``step`` of ``exp_x(step)``; with
+        the data on free points (:attr:`_data_rows`) only those rows are mapped."""
         if self.interpolation:
             return np.zeros(len(self.input_data))
-        at = self._evaluate(self.control_points(x), data_only=True)[0]
+        rows = self._data_rows
+        if step is not None and rows is not None:
+            at = self.base.exp(x[rows], step[rows])
+        else:
+            x = x if step is None else self.manifold.exp(x, step)
+            at = self._evaluate(self.control_points(x), data_only=True)[0]
         return self.base.dist(at[self.input_index], self.input_data)
 
     def gradient(self, x: ArrayLike) -> Array:

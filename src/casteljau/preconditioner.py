@@ -444,7 +444,8 @@ class FlatPreconditioner:
         # (segments 10⁴ and more apart in length), the diagonal is raised by a few units of
         # rounding, relative to each entry; a singular H (λ = 0) gets a ridge relative to
         # the mean diagonal of H_y (= H for K >= 3).  Ridges are built only when needed.
-        if model.definite(lam):
+        definite = model.definite(lam)
+        if definite:
             try:
                 self.factor = banded_cholesky(band)
                 self.ridge = 0.0
@@ -460,7 +461,7 @@ class FlatPreconditioner:
                 band = np.vstack([pad, band])
         scale = float(np.mean(band[-1]))
         ridges = [RIDGE * boost * scale * ridge_band for boost in (1.0, 1e2, 1e4, 1e6)]
-        if model.definite(lam):
+        if definite:
             raised = [relative * band[-1:] for relative in (1e-15, 1e-14, 1e-13, 1e-12)]
             ridges = raised + ridges
         for ridge in ridges:  # rounding can make a singular H indefinite
