@@ -38,14 +38,18 @@ class Hyperbolic(Manifold):
         \log_x y = \frac{d}{\sinh d}\,\bigl(y - \cosh(d)\,x\bigr), \qquad
         d(x, y) = \operatorname{arcosh}(-\langle x, y\rangle_M),
 
-    with the distance evaluated as :math:`2\operatorname{arsinh}(\|y - x\|_M / 2)`
-    below 1 (accurate for nearby points) and as the ``arcosh`` above.  ``log`` is
+    with the distance evaluated as :math:`2\operatorname{arsinh}\sqrt{(z - 1)/2}`,
+    :math:`z - 1 = \tfrac12\|y - x\|_M^2` for nearby points and
+    :math:`-\langle x, y\rangle_M - 1` beyond (:meth:`_frame`).  ``log`` is
     defined everywhere (Hadamard manifold).  Parallel transport along
     :math:`\exp_x(sv)` rotates only the component along :math:`u = v/\|v\|`:
-    :math:`u \mapsto \cosh\|v\|\,u + \sinh\|v\|\,x`.  (Accuracy is that of the
-    model: coordinates grow like :math:`\cosh r` at distance ``r`` from the origin
-    :math:`(1, 0, \dots)`, and distances carry errors of order
-    :math:`\varepsilon\cosh^2 r`.)
+    :math:`u \mapsto \cosh\|v\|\,u + \sinh\|v\|\,x`.  Geodesics, their adjoints
+    and transport between points are written as weighted sums of the end points and
+    their velocities (:meth:`geodesic_tape`, :meth:`transport`), which cancel nothing
+    far from the origin.  (Accuracy is still that of the model: coordinates grow like
+    :math:`\cosh r` at distance ``r`` from the origin :math:`(1, 0, \dots)`, a rounding
+    of them moves a point by :math:`\varepsilon\cosh r`, and Minkowski products carry
+    errors of order :math:`\varepsilon\cosh^2 r`.)
     The curvature operator :math:`R(\cdot, v)v` has eigenvalue 0 along ``v`` and
     :math:`-\|v\|^2` on its orthogonal complement, so the Jacobi weights are the
     linear one and :math:`\sinh(\|v\| s)/\sinh\|v\|`.
@@ -70,68 +74,147 @@ class Hyperbolic(Manifold):
         # hyperboloid (rescaling by sqrt(-<y, y>) would cancel catastrophically far out)
         return self._lift(y[..., 1:])
 
-    def _frame(self, x: Array, y: Array) -> tuple[Array, Array, Array, Array]:
-        """``cosh d``, ``sinh d``, ``d = d(x, y)`` (each ``(..., 1)``), unit ``log_x y / d``."""
-        u = self.to_tangent(x, y - x)  # = y - cosh(d) x, Minkowski norm sinh(d)
-        nu = np.sqrt(np.maximum(_minkowski(u, u), 0.0))[..., None]
-        d = self.dist(x, y)[..., None]
-        unit = u / np.where(nu > 1e-300, nu, 1.0)
-        return np.cosh(d), np.sinh(d), d, unit
+    @staticmethod
+    def _frame(x: Array, y: Array) -> tuple[Array, Array, Array]:
+        r"""``(z - 1, d, sinh d)`` of every pair, each ``(..., 1)``, with :math:`z = \cosh d =
+        -\langle x, y\rangle_M`.
+
+        ``z - 1`` is :math:`\tfrac12\|y - x\|_M^2` for nearby points (no cancellation in
+        the difference) and :math:`-\langle x, y\rangle_M - 1` beyond; then
+        :math:`d = 2\operatorname{arsinh}\sqrt{(z-1)/2}` and
+        :math:`\sinh d = \sqrt{(z - 1)(z + 1)}`.  ``sinh d`` is taken from ``z``, never
+        from the Minkowski norm of :math:`y - z x`: far out that vector has coordinates of
+        order :math:`z\cosh r` and its norm carries a relative error
+        :math:`\varepsilon z \cosh^2 r` (1e-9 for points 14 apart at distance 8 from the
+        origin), which normalising by it would spread to every point of the geodesic.
+        """
+        diff = y - x
+        near = 0.5 * _minkowski(diff, diff)
+        zm1 = np.maximum(np.where(near < 0.5, near, -_minkowski(x, y) - 1.0), 0.0)[..., None]
+        sinh_d = np.sqrt(zm1 * (zm1 + 2.0))
+        # beyond z ~ 1e154 (d ~ 355) squares of coordinates overflow: no number here means
+        # anything, so none is returned (NaN, which the objective reports as a breakdown)
+        zm1 = np.where(np.isfinite(sinh_d), zm1, np.nan)
+        return zm1, 2.0 * np.arcsinh(np.sqrt(0.5 * zm1)), sinh_d
+
+    @staticmethod
+    def _directions(x: Array, y: Array, zm1: Array, sinh_d: Array) -> tuple[Array, Array]:
+        r"""The unit velocities of the geodesic at its ends, :math:`(y - zx)/\sinh d` at
+        ``x`` and :math:`(zy - x)/\sinh d` at ``y`` (zero for coincident points), written
+        with :math:`y - x` and :math:`z - 1` so that nearby points cancel nothing."""
+        diff = y - x
+        inverse = 1.0 / np.where(sinh_d > 0, sinh_d, np.inf)
+        return (diff - zm1 * x) * inverse, (diff + zm1 * y) * inverse
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
-        _, _, d, unit = self._frame(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        return d * unit
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        zm1, d, sinh_d = self._frame(x, y)
+        return d * self._directions(x, y, zm1, sinh_d)[0]
 
     def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
         return self.geodesic_tape(x, y, t)[0]
 
     def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, tuple]:
-        r""":math:`\cosh(td)\,x + \sinh(td)\,u` (time coordinate re-lifted, as in ``exp``)."""
+        r"""The point :math:`g(t)` (time coordinate re-lifted, as in ``exp``) and, on the
+        tape, its unit velocity.
+
+        For ``t`` in [0, 1] the weighted sum of the end points and of their unit
+        velocities :math:`u_x, u_y` (:meth:`_directions`),
+
+        .. math::
+
+            g(t) = r_x\,x + r_y\,y, \qquad \dot g(t)/d = r_x\,u_x + r_y\,u_y, \qquad
+            r_x = \frac{\sinh((1-t)d)}{\sinh d}, \quad r_y = \frac{\sinh(td)}{\sinh d}:
+
+        both weights are positive and at most 1, so nothing cancels, and ``g(1)`` is ``y``
+        to rounding however far apart the points are (``cosh(td) x + sinh(td) u_x`` is off
+        by 1.5 in the coordinates at ``t = 1`` for points 14.6 apart, 8 from the origin).
+        Beyond an end (extrapolation, as in the C¹ map) the geodesic leaves that end,
+        :math:`\cosh\tau\,y + \sinh\tau\,u_y` with :math:`\tau = (t - 1)d` beyond ``y``
+        (and likewise before ``x``), where the weights of ``x`` and ``y`` would cancel.
+        """
         x = np.asarray(x, dtype=float)
-        cosh_d, sinh_d, d, unit = self._frame(x, np.asarray(y, dtype=float))
-        td = self.expand(t) * d
-        cosh_td, sinh_td = np.cosh(td), np.sinh(td)
-        point = self._lift((cosh_td * x + sinh_td * unit)[..., 1:])
-        return point, (cosh_d, sinh_d, d, unit, cosh_td, sinh_td)
+        y = np.asarray(y, dtype=float)
+        zm1, d, sinh_d = self._frame(x, y)
+        t = self.expand(t)
+        td = t * d
+        r_x = _sinh_ratio(np.sinh(d - td), d, sinh_d, 1.0 - t)
+        r_y = _sinh_ratio(np.sinh(td), d, sinh_d, t)
+        u_x, u_y = self._directions(x, y, zm1, sinh_d)
+        point, u_p = r_x * x + r_y * y, r_x * u_x + r_y * u_y
+        if np.any((t < 0.0) | (t > 1.0)):
+            beyond_y = t > 1.0
+            tau = np.where(beyond_y, td - d, td)
+            end, u_end = np.where(beyond_y, y, x), np.where(beyond_y, u_y, u_x)
+            cosh_tau, sinh_tau = np.cosh(tau), np.sinh(tau)
+            outside = (t < 0.0) | beyond_y
+            point = np.where(outside, cosh_tau * end + sinh_tau * u_end, point)
+            u_p = np.where(outside, sinh_tau * end + cosh_tau * u_end, u_p)
+        point = self._lift(point[..., 1:])
+        return point, (r_x, r_y, u_x, u_y, point, u_p)
 
     def adjoint_geodesic(self, x, y, t, w, tape=None):
         r"""Closed form of the generic adjoint (the sphere's, with cosh and sinh).
 
-        The geodesic runs in the plane of ``x`` and the unit :math:`u = \log_x y/d`.
-        The component :math:`a = \langle w, \dot g\rangle` along the unit velocity
-        :math:`\dot g = \sinh(td)\,x + \cosh(td)\,u` gets the linear weights and is
-        carried to ``x`` (as ``u``) and to ``y`` (as :math:`\sinh d\,x + \cosh d\,u`);
-        the normal part :math:`w - a\dot g` is unchanged by transport and gets
-        :math:`\sinh(ds)/\sinh d`, ``s = 1 - t``, resp. ``t``.
+        The geodesic runs in the plane of ``x`` and ``y``.  The component
+        :math:`a = \langle w, \dot g\rangle` along the unit velocity :math:`\dot g` at
+        :math:`p = g(t)` (:meth:`geodesic_tape`) gets the linear weights and is carried to
+        ``x`` and ``y`` as their unit velocities :math:`u_x, u_y`; the normal part ``n``,
+        orthogonal to the plane, is unchanged by transport and gets
+        :math:`\sinh(ds)/\sinh d`, ``s = 1 - t``, resp. ``t``:
+
+        .. math::
+
+            (D_x g)^*[w] = \frac{\sinh((1-t)d)}{\sinh d}\,n + (1 - t)\,a\,u_x, \qquad
+            (D_y g)^*[w] = \frac{\sinh(td)}{\sinh d}\,n + t\,a\,u_y.
+
+        ``n`` is :math:`w + \langle w, q\rangle q - \langle w, u_q\rangle u_q` for any point
+        ``q`` of the geodesic with unit velocity :math:`u_q`; it is taken at whichever of
+        ``x``, ``y``, ``p`` is nearest the origin.  Its rounding error,
+        :math:`\varepsilon\,|w|\,|q|^2` in the coordinates, is then the smallest: far out
+        (or for ``t`` outside [0, 1]) the coordinates of ``p`` and ``w`` grow like
+        :math:`\cosh r` and :math:`w - a\dot g` at ``p`` would carry the rounding of ``a``
+        times :math:`\dot g`, off every tangent space.  The projection also drops any part
+        of ``w`` along ``p`` (rounding off the tangent space).
         """
         x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
         w = np.asarray(w, dtype=float)
         if tape is None:
             _, tape = self.geodesic_tape(x, y, t)
-        cosh_d, sinh_d, d, unit, cosh_td, sinh_td = tape
+        r_x, r_y, u_x, u_y, p, u_p = tape
         t = self.expand(t)
-        a = sinh_td * _minkowski(w, x)[..., None] + cosh_td * _minkowski(w, unit)[..., None]
-        r_x = _sinh_ratio(sinh_d * cosh_td - cosh_d * sinh_td, d, sinh_d, 1.0 - t)
-        r_y = _sinh_ratio(sinh_td, d, sinh_d, t)
-        w_x = r_x * w + (a * (1.0 - t - r_x * cosh_td)) * unit - (a * r_x * sinh_td) * x
-        w_y = (
-            r_y * w
-            + (a * (t * cosh_d - r_y * cosh_td)) * unit
-            + (a * (t * sinh_d - r_y * sinh_td)) * x
-        )
-        return w_x, w_y
+        x0, y0, p0 = x[..., :1], y[..., :1], p[..., :1]
+        at_x, at_y = x0 <= np.minimum(y0, p0), y0 <= p0
+        q = np.where(at_x, x, np.where(at_y, y, p))
+        u_q = np.where(at_x, u_x, np.where(at_y, u_y, u_p))
+        normal = w + _minkowski(w, q)[..., None] * q - _minkowski(w, u_q)[..., None] * u_q
+        a = _minkowski(w, u_p)[..., None]
+        return r_x * normal + (a * (1.0 - t)) * u_x, r_y * normal + (a * t) * u_y
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         return _minkowski(u, v)
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
+        r""":math:`2\operatorname{arsinh}\sqrt{(z - 1)/2}`, ``z - 1`` as in :meth:`_frame`."""
+        return self._frame(np.asarray(x, dtype=float), np.asarray(y, dtype=float))[1][..., 0]
+
+    def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        r"""Parallel transport along the geodesic from ``x`` to ``y``:
+        :math:`w + \frac{\langle y, w\rangle_M}{1 - \langle x, y\rangle_M}\,(x + y)`.
+
+        Transport along a geodesic moves only the plane of ``x`` and ``y``, and in it sends
+        the unit velocity at ``x`` to that at ``y``; this form says so without the unit
+        velocity, whose construction from :math:`\log_x y` cancels far out (an error of 20
+        for unit ``w`` at points 7 from the origin and 13.7 apart).  Here the only
+        rounding is that of :math:`\langle y, w\rangle_M` and of the sum.
+        """
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
-        diff = y - x
-        near = 2.0 * np.arcsinh(0.5 * np.sqrt(np.maximum(_minkowski(diff, diff), 0.0)))
-        # far apart, |y - x|_M cancels; arcosh(-<x, y>) is accurate there
-        far = np.arccosh(np.maximum(-_minkowski(x, y), 1.0))
-        return np.where(near < 1.0, near, far)
+        w = np.asarray(w, dtype=float)
+        zm1 = self._frame(x, y)[0]  # 1 - <x, y> = 2 + (z - 1)
+        return w + (_minkowski(y, w)[..., None] / (2.0 + zm1)) * (x + y)
 
     def vector_transport(
         self, x: ArrayLike, y: ArrayLike, w: ArrayLike, *, ambient: bool = False

@@ -8,6 +8,9 @@ from numpy.typing import ArrayLike
 from . import _rotation_kernels as _kernels
 from .base import Array, Manifold, beta_weight
 
+#: What ``log`` says at the cut locus.
+_AT_PI = "Rotations.log: rotations differ by an angle of π, the logarithm is not unique"
+
 
 def _skew(a: Array) -> Array:
     return 0.5 * (a - np.swapaxes(a, -1, -2))
@@ -65,9 +68,7 @@ def _log_vector3(q: Array) -> Array:
     c = 0.5 * (np.trace(q, axis1=-2, axis2=-1) - 1.0)
     theta = np.arctan2(s, c)
     if np.any((s < 1e-12) & (c < 0)):
-        raise ValueError(
-            "Rotations.log: rotations differ by an angle of π, the logarithm is not unique"
-        )
+        raise ValueError(_AT_PI)
     small = s < 1e-300
     axis_times_theta = np.where(
         small[..., None], w, (theta / np.where(small, 1.0, s))[..., None] * w
@@ -131,6 +132,13 @@ def _expm_skew(omega: Array) -> Array:
     return np.real((u * np.exp(-1j * mu)[..., None, :]) @ np.conj(np.swapaxes(u, -1, -2)))
 
 
+def _angle_weight(sine: Array, cosine: Array) -> Array:
+    r""":math:`\varphi/\sin\varphi` with :math:`\varphi = \operatorname{atan2}(\sin, \cos)`
+    (1 where the sine vanishes)."""
+    nonzero = sine > 1e-300
+    return np.where(nonzero, np.arctan2(sine, cosine) / np.where(nonzero, sine, 1.0), 1.0)
+
+
 def _logm_rotation(q: Array) -> Array:
     r"""Principal logarithm of rotations of any size; raises where it is not unique.
 
@@ -144,23 +152,72 @@ def _logm_rotation(q: Array) -> Array:
     :math:`\log Q = P\,\tilde A\,\operatorname{diag}(\varphi_j/\sin\varphi_j)\,P^\top`
     (skew-symmetrised).  The weight :math:`\varphi/\sin\varphi` is a smooth function
     of the eigenvalue away from -1, so clustered angles do no harm; reading the sine
-    from :math:`\tilde A` keeps the angle accurate near π.  (Only where two planes
-    both have angles near π do their eigenvalues of ``S`` cluster at -1 with a gap
-    :math:`\approx (\pi - \varphi)^2`, and the error grows to
-    :math:`\varepsilon/(\pi - \varphi)^2`.)  An eigenvalue -1 (an angle π, the cut
-    locus) raises ``ValueError``.
+    from :math:`\tilde A` keeps the angle accurate near π.  Where two or more planes have
+    angles near π, their eigenvalues of ``S`` cluster at -1 and the planes mix; those
+    rotations go through the real Schur form (:func:`_logm_rotation_schur`).  An
+    eigenvalue -1 (an angle π, the cut locus) raises ``ValueError``.
     """
     c, p = np.linalg.eigh(_sym(q))
     pt = np.swapaxes(p, -1, -2)
     a = pt @ _skew(q) @ p
+    # S and A commute, so A has no entry between eigenvectors of S with different
+    # eigenvalues -- except for rounding, and where eigh mixes the vectors of two planes
+    # (by an angle θ ~ ε/gap), when entry (i, j) is about θ sin φ_i.  Column j gets the
+    # weight w_j = φ_j/sin φ_j, which such an entry should not get: its value in the
+    # logarithm is about θ φ_i = θ sin φ_i w_i.  Keeping it errs by θ sin φ_i |w_j - w_i|,
+    # dropping it by θ sin φ_i w_i: drop it where w_j > 2 w_i.  That is a plane near π
+    # (w = π/δ, δ = π - φ) against the others: an error πε/δ before (2e-6 at δ = 1e-10),
+    # ε after; between planes of like angle the entries stay.
+    weight = _angle_weight(np.sqrt(np.sum(a * a, axis=-2)), c)
+    a = np.where(weight[..., None, :] > 2.0 * weight[..., :, None], 0.0, a)
     s = np.sqrt(np.sum(a * a, axis=-2))
     if np.any((s < 1e-12) & (c < 0)):
-        raise ValueError(
-            "Rotations.log: rotations differ by an angle of π, the logarithm is not unique"
-        )
-    phi = np.arctan2(s, c)
-    weight = np.where(s > 1e-300, phi / np.where(s > 1e-300, s, 1.0), 1.0)
-    return _skew(p @ (a * weight[..., None, :]) @ pt)
+        raise ValueError(_AT_PI)
+    log = _skew(p @ (a * _angle_weight(s, c)[..., None, :]) @ pt)
+    # More than one plane near π: their eigenvalues of S cluster at -1 with gaps
+    # (π - φ)², the planes mix, and the weights π/(π - φ) of the mixed columns make an
+    # error ε/(π - φ)² (4e-4 at π - φ = 1e-6).  Those rare rotations take the real Schur
+    # form instead (below), one by one.
+    clustered = np.sum((c < 0) & (s < _NEAR_PI), axis=-1) > 2
+    if np.any(clustered):
+        log[clustered] = [_logm_rotation_schur(one) for one in q[clustered]]
+    return log
+
+
+#: Sine of the angle below which a plane of angle beyond π/2 counts as near π, for the
+#: Schur form of :func:`_logm_rotation`.
+_NEAR_PI = 1e-3
+
+
+def _logm_rotation_schur(q: Array) -> Array:
+    r"""Principal logarithm of one rotation from its real Schur form :math:`Q = ZTZ^\top`.
+
+    For a normal matrix ``T`` is block diagonal to rounding, with blocks
+    :math:`\begin{pmatrix}c & -s\\ s & c\end{pmatrix}` on the rotation planes (columns of
+    ``Z``) and 1 on fixed axes; the logarithm is :math:`\varphi J` on each plane with
+    :math:`\varphi = \operatorname{atan2}(s, c)` and ``J`` the exact quarter turn of its
+    two columns.  Nothing divides by :math:`\sin\varphi`, so planes near π, however
+    many, keep the accuracy ε.  Not batched (LAPACK's ``gees`` via SciPy).
+    """
+    from scipy.linalg import schur
+
+    t, z = schur(q, output="real")
+    n = len(t)
+    blocks = np.zeros((n, n))
+    k = 0
+    while k < n:
+        if k + 1 < n and abs(t[k + 1, k]) > 0.0:
+            sine = 0.5 * (t[k + 1, k] - t[k, k + 1])
+            if abs(sine) < 1e-12 and t[k, k] < 0:
+                raise ValueError(_AT_PI)
+            phi = np.arctan2(sine, 0.5 * (t[k, k] + t[k + 1, k + 1]))
+            blocks[k + 1, k], blocks[k, k + 1] = phi, -phi
+            k += 2
+        else:
+            if t[k, k] < 0:
+                raise ValueError(_AT_PI)
+            k += 1
+    return _skew(z @ blocks @ z.T)
 
 
 class Rotations(Manifold):

@@ -56,6 +56,28 @@ def _whitened_eigh(x: ArrayLike, a: ArrayLike) -> tuple[Array, Array, Array, Arr
     return lower, inverse, sigma, q
 
 
+def _whitened_point(x: ArrayLike, y: ArrayLike) -> tuple[Array, Array, Array, Array, Array]:
+    r"""``L``, ``L⁻¹`` of ``x``, and :math:`\log` of the eigenvalues ``σ`` with eigenvectors
+    ``Q`` of :math:`L^{-1} Y L^{-\top}`, and :math:`L_YV`.
+
+    The whitened point is the Gram matrix :math:`MM^\top` of
+    :math:`M = L^{-1}L_Y` (:math:`Y = L_YL_Y^\top`): its eigenvalues are the squared
+    singular values of :math:`M = Q\Sigma V^\top`, so ``σ = 2 log Σ`` are logarithms of
+    positive numbers for every pair of points, and the small ones keep a relative
+    accuracy :math:`\varepsilon\sqrt{\kappa}` (κ the condition number of the whitened
+    point).  Forming :math:`L^{-1}YL^{-\top}` first and taking its eigenvalues loses the
+    square root -- :math:`\varepsilon\kappa` -- and at condition numbers near 1e10 turns a
+    quarter of the small eigenvalues negative.  :math:`L_YV = LQ\Sigma` whitens ``y`` in
+    the eigenbasis ``Q`` (:meth:`SPD.transport`).
+    """
+    lower, inverse = _factor(x)
+    lower_y = _factor(y)[0]
+    q, singular, vt = np.linalg.svd(inverse @ lower_y)
+    if np.any(singular <= 0):
+        raise ValueError("SPD: the second argument is not positive definite")
+    return lower, inverse, 2.0 * np.log(singular), q, lower_y @ _t(vt)
+
+
 class SPD(Manifold):
     r"""Symmetric positive definite ``(n, n)`` matrices, affine-invariant metric.
 
@@ -105,17 +127,27 @@ class SPD(Manifold):
         return _apply(lower @ q, np.exp(mu))
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
-        lower, _, mu, q = _whitened_eigh(x, y)
-        if np.any(mu <= 0):
-            raise ValueError("SPD.log: the second argument is not positive definite")
-        return _apply(lower @ q, np.log(mu))
+        lower, _, sigma, q, _ = _whitened_point(x, y)
+        return _sym(_apply(lower @ q, sigma))
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
         _, inverse = _factor(x)
-        mu = np.linalg.eigvalsh(_sym(inverse @ np.asarray(y, dtype=float) @ _t(inverse)))
-        if np.any(mu <= 0):
-            raise ValueError("SPD.dist: the second argument is not positive definite")
-        return np.sqrt(np.sum(np.log(mu) ** 2, axis=-1))
+        singular = np.linalg.svd(inverse @ _factor(y)[0], compute_uv=False)
+        return 2.0 * np.sqrt(np.sum(np.log(singular) ** 2, axis=-1))
+
+    def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
+        r"""Parallel transport along the geodesic from ``x`` to ``y``: :math:`EWE^\top`,
+        :math:`E = (YX^{-1})^{1/2}`, as :math:`F\,\bigl(Q^\top L^{-1}WL^{-\top}Q\bigr)\,F^\top`
+        with :math:`F = L_YV` (:func:`_whitened_point`).
+
+        Since :math:`E = LQ\Sigma Q^\top L^{-1}` and :math:`LQ\Sigma = L_YV`: whitened at
+        ``x`` in the eigenbasis ``Q``, unwhitened at ``y``.  No logarithm and no
+        exponential in between, whose rounding the congruence by ``E`` would scale by
+        the condition number of the whitened point (errors of 8e2 near 1e10).
+        """
+        _, inverse, _, q, frame = _whitened_point(x, y)
+        coords = _t(q) @ inverse @ np.asarray(w, dtype=float) @ _t(inverse) @ q
+        return _sym(frame @ coords @ _t(frame))
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         _, inverse = _factor(x)
@@ -157,10 +189,7 @@ class SPD(Manifold):
         :math:`A = LQ`, :math:`B = L^{-\top}Q`, :math:`\sigma` and :math:`e^{t\sigma}`, where
         :math:`X = LL^\top` and :math:`L^{-1}YL^{-\top} = Q\operatorname{diag}(e^\sigma)Q^\top`.
         """
-        lower, inverse, lam, q = _whitened_eigh(x, y)
-        if np.any(lam <= 0):
-            raise ValueError("SPD.log: the second argument is not positive definite")
-        sigma = np.log(lam)
+        lower, inverse, sigma, q, _ = _whitened_point(x, y)
         grow = np.exp(np.asarray(t, dtype=float)[..., None] * sigma)
         return lower @ q, _t(inverse) @ q, sigma, grow
 
