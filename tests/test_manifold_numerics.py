@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from casteljau import SPD, FittingProblem, Hyperbolic, Rotations
+from casteljau.manifolds.hyperbolic import _minkowski
 from casteljau.manifolds.rotations import _logm_rotation, _logm_rotation_schur
 
 
@@ -35,7 +36,7 @@ def test_hyperbolic_transport_far_out_is_tangent_and_isometric():
         assert M.dist(x, y) == pytest.approx(13.7, rel=1e-9)
         out = M.transport(x, y, w)
         scale = np.abs(y).max() * np.abs(out).max()
-        assert abs(M.inner(y, y, out)) < 1e-12 * scale
+        assert abs(_minkowski(y, out)) < 1e-12 * scale  # tangent at y
         assert abs(M.norm(y, out) - 1.0) < 1e-6
         # transport back is the inverse
         back = M.transport(y, x, out)

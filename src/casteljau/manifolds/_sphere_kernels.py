@@ -74,8 +74,8 @@ def geodesic_tape_kernel(x, y, t, out, unit, scalars):  # pragma: no cover - com
         for i in range(n):
             unit[b, i] *= inverse
             out[b, i] = cos_td * x[b, i] + sin_td * unit[b, i]
-        scalars[b, 0] = c
-        scalars[b, 1] = s
+        scalars[b, 0] = np.cos(d)  # as Sphere.geodesic_tape: exact weights at the ends
+        scalars[b, 1] = np.sin(d)
         scalars[b, 2] = d
         scalars[b, 3] = cos_td
         scalars[b, 4] = sin_td

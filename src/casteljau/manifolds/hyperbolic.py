@@ -15,6 +15,26 @@ def _minkowski(a: ArrayLike, b: ArrayLike) -> Array:
     return np.sum(a[..., 1:] * b[..., 1:], axis=-1) - a[..., 0] * b[..., 0]
 
 
+def _tangent_inner(x: Array, u: Array, v: Array) -> Array:
+    r""":math:`\langle u, v\rangle_M` of tangent vectors at ``x``, from their spatial parts.
+
+    Tangency fixes the time part, :math:`u_0 = \bar x\cdot\bar u/x_0`, so with
+    :math:`\hat x = \bar x/|\bar x|` the product is
+    :math:`\bar u_\perp\cdot\bar v_\perp + (\hat x\cdot\bar u)(\hat x\cdot\bar v)/x_0^2`
+    (``⊥``: orthogonal to :math:`\hat x`): the radial parts, whose coordinates grow like
+    :math:`x_0`, enter divided by :math:`x_0^2` instead of cancelling against the time
+    part (a relative error :math:`\varepsilon x_0^2` in :math:`\|v\|^2`, 2e-5 in ``exp``
+    7 from the origin).
+    """
+    xs, us, vs = x[..., 1:], u[..., 1:], v[..., 1:]
+    nx2 = np.sum(xs * xs, axis=-1, keepdims=True)
+    unit = xs / np.sqrt(np.where(nx2 > 0, nx2, 1.0))
+    ur = np.sum(unit * us, axis=-1, keepdims=True)
+    vr = np.sum(unit * vs, axis=-1, keepdims=True)
+    perp = np.sum((us - ur * unit) * (vs - vr * unit), axis=-1)
+    return perp + (ur * vr)[..., 0] / (1.0 + nx2[..., 0])
+
+
 def _sinh_ratio(sinh_ds: Array, d: Array, sinh_d: Array, s: Array) -> Array:
     """``sinh(d s)/sinh(d)`` from its parts, the series ``s (1 + d² (s² - 1)/6)`` at small d."""
     small = d < 1e-6
@@ -65,7 +85,8 @@ class Hyperbolic(Manifold):
     def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
         v = np.asarray(v, dtype=float)
-        d = np.sqrt(np.maximum(_minkowski(v, v), 0.0))[..., None]
+        x, v = np.broadcast_arrays(x, v)
+        d = np.sqrt(np.maximum(_tangent_inner(x, v, v), 0.0))[..., None]
         # sinh(d)/d with its limit 1 at d = 0
         small = d < 1e-8
         shc = np.where(small, 1.0 + d * d / 6.0, np.sinh(d) / np.where(small, 1.0, d))
@@ -75,42 +96,68 @@ class Hyperbolic(Manifold):
         return self._lift(y[..., 1:])
 
     @staticmethod
-    def _frame(x: Array, y: Array) -> tuple[Array, Array, Array]:
-        r"""``(z - 1, d, sinh d)`` of every pair, each ``(..., 1)``, with :math:`z = \cosh d =
-        -\langle x, y\rangle_M`.
+    def _frame(x: Array, y: Array) -> tuple[Array, Array, Array, Array]:
+        r"""``(z - 1, d, sinh d, y - x)`` of every pair (the first three ``(..., 1)``), with
+        :math:`z = \cosh d = -\langle x, y\rangle_M`, all from the spatial parts.
 
-        ``z - 1`` is :math:`\tfrac12\|y - x\|_M^2` for nearby points (no cancellation in
-        the difference) and :math:`-\langle x, y\rangle_M - 1` beyond; then
+        With radii :math:`r_x = \operatorname{arsinh}|\bar x|` and the angle α between
+        :math:`\bar x` and :math:`\bar y`,
+
+        .. math::
+
+            z - 1 = \bigl(\cosh(r_x - r_y) - 1\bigr)
+                + |\bar x|\,|\bar y|\,\tfrac12|\hat x - \hat y|^2,
+            \qquad \sinh(r_x - r_y) = \frac{-(\bar y - \bar x)\cdot(\bar x + \bar y)}
+                {|\bar x|\,y_0 + |\bar y|\,x_0},
+
+        a sum of two terms that are never negative, each to a few roundings.  Neither
+        :math:`-\langle x, y\rangle_M - 1` (a cancellation of :math:`\varepsilon x_0y_0`)
+        nor :math:`\tfrac12\|y - x\|_M^2` (of :math:`\varepsilon|y - x|^2`) keeps its digits
+        far from the origin: 7e-11 for points 900 out in the coordinates and 0.9 apart.
+        The time part of ``y - x`` is likewise :math:`(\bar y - \bar x)\cdot(\bar x +
+        \bar y)/(x_0 + y_0)`, not :math:`y_0 - x_0`.  Then
         :math:`d = 2\operatorname{arsinh}\sqrt{(z-1)/2}` and
-        :math:`\sinh d = \sqrt{(z - 1)(z + 1)}`.  ``sinh d`` is taken from ``z``, never
-        from the Minkowski norm of :math:`y - z x`: far out that vector has coordinates of
-        order :math:`z\cosh r` and its norm carries a relative error
-        :math:`\varepsilon z \cosh^2 r` (1e-9 for points 14 apart at distance 8 from the
-        origin), which normalising by it would spread to every point of the geodesic.
+        :math:`\sinh d = \sqrt{(z - 1)(z + 1)}`: ``sinh d`` from ``z``, never from the
+        Minkowski norm of :math:`y - zx`, whose coordinates far out are of order
+        :math:`z\cosh r` (a relative error 1e-9 for points 14 apart, 8 out).
         """
-        diff = y - x
-        near = 0.5 * _minkowski(diff, diff)
-        zm1 = np.maximum(np.where(near < 0.5, near, -_minkowski(x, y) - 1.0), 0.0)[..., None]
-        sinh_d = np.sqrt(zm1 * (zm1 + 2.0))
+        xs, ys = x[..., 1:], y[..., 1:]
+        x0 = np.sqrt(1.0 + np.sum(xs * xs, axis=-1, keepdims=True))
+        y0 = np.sqrt(1.0 + np.sum(ys * ys, axis=-1, keepdims=True))
+        nx = np.sqrt(np.sum(xs * xs, axis=-1, keepdims=True))
+        ny = np.sqrt(np.sum(ys * ys, axis=-1, keepdims=True))
+        step = ys - xs
+        radial = np.sum(step * (xs + ys), axis=-1, keepdims=True)  # |ȳ|² - |x̄|²
+        weight = nx * y0 + ny * x0
+        sinh_dr = -radial / np.where(weight > 0, weight, 1.0)
+        along = sinh_dr * sinh_dr / (1.0 + np.sqrt(1.0 + sinh_dr * sinh_dr))
+        ux = xs / np.where(nx > 0, nx, 1.0)
+        uy = ys / np.where(ny > 0, ny, 1.0)
+        turn = ux - uy
+        zm1 = along + 0.5 * nx * ny * np.sum(turn * turn, axis=-1, keepdims=True)
+        sinh_d = np.sqrt(zm1) * np.sqrt(zm1 + 2.0)
         # beyond z ~ 1e154 (d ~ 355) squares of coordinates overflow: no number here means
         # anything, so none is returned (NaN, which the objective reports as a breakdown)
-        zm1 = np.where(np.isfinite(sinh_d), zm1, np.nan)
-        return zm1, 2.0 * np.arcsinh(np.sqrt(0.5 * zm1)), sinh_d
+        zm1 = np.where(np.isfinite(sinh_d) & (sinh_d < 1e154), zm1, np.nan)
+        diff = np.concatenate([radial / (x0 + y0), step], axis=-1)
+        return zm1, 2.0 * np.arcsinh(np.sqrt(0.5 * zm1)), sinh_d, diff
 
     @staticmethod
-    def _directions(x: Array, y: Array, zm1: Array, sinh_d: Array) -> tuple[Array, Array]:
+    def _directions(
+        x: Array, y: Array, zm1: Array, sinh_d: Array, diff: Array
+    ) -> tuple[Array, Array]:
         r"""The unit velocities of the geodesic at its ends, :math:`(y - zx)/\sinh d` at
         ``x`` and :math:`(zy - x)/\sinh d` at ``y`` (zero for coincident points), written
-        with :math:`y - x` and :math:`z - 1` so that nearby points cancel nothing."""
-        diff = y - x
+        with ``diff`` :math:`= y - x` (:meth:`_frame`) and :math:`z - 1` so that nearby
+        points cancel nothing."""
         inverse = 1.0 / np.where(sinh_d > 0, sinh_d, np.inf)
         return (diff - zm1 * x) * inverse, (diff + zm1 * y) * inverse
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
-        zm1, d, sinh_d = self._frame(x, y)
-        return d * self._directions(x, y, zm1, sinh_d)[0]
+        zm1, d, sinh_d, diff = self._frame(x, y)
+        return d * self._directions(x, y, zm1, sinh_d, diff)[0]
 
     def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
         return self.geodesic_tape(x, y, t)[0]
@@ -136,12 +183,12 @@ class Hyperbolic(Manifold):
         """
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
-        zm1, d, sinh_d = self._frame(x, y)
+        zm1, d, sinh_d, diff = self._frame(x, y)
         t = self.expand(t)
         td = t * d
         r_x = _sinh_ratio(np.sinh(d - td), d, sinh_d, 1.0 - t)
         r_y = _sinh_ratio(np.sinh(td), d, sinh_d, t)
-        u_x, u_y = self._directions(x, y, zm1, sinh_d)
+        u_x, u_y = self._directions(x, y, zm1, sinh_d, diff)
         point, u_p = r_x * x + r_y * y, r_x * u_x + r_y * u_y
         if np.any((t < 0.0) | (t > 1.0)):
             beyond_y = t > 1.0
@@ -169,14 +216,12 @@ class Hyperbolic(Manifold):
             (D_x g)^*[w] = \frac{\sinh((1-t)d)}{\sinh d}\,n + (1 - t)\,a\,u_x, \qquad
             (D_y g)^*[w] = \frac{\sinh(td)}{\sinh d}\,n + t\,a\,u_y.
 
-        ``n`` is :math:`w + \langle w, q\rangle q - \langle w, u_q\rangle u_q` for any point
-        ``q`` of the geodesic with unit velocity :math:`u_q`; it is taken at whichever of
-        ``x``, ``y``, ``p`` is nearest the origin.  Its rounding error,
-        :math:`\varepsilon\,|w|\,|q|^2` in the coordinates, is then the smallest: far out
-        (or for ``t`` outside [0, 1]) the coordinates of ``p`` and ``w`` grow like
-        :math:`\cosh r` and :math:`w - a\dot g` at ``p`` would carry the rounding of ``a``
-        times :math:`\dot g`, off every tangent space.  The projection also drops any part
-        of ``w`` along ``p`` (rounding off the tangent space).
+        ``n = w - a\dot g`` and ``a`` come from the product of tangent vectors at ``p``
+        (:func:`_tangent_inner`), which reads them by their spatial parts: far out the
+        Minkowski product of ``w`` and :math:`\dot g` would cancel to
+        :math:`\varepsilon|w||p|`, and that rounding of ``a`` times :math:`\dot g` (of the
+        size of ``p``) would land in ``n`` (errors of 5e-4 at the coordinates 3600).
+        The results are read at ``x`` and ``y`` by their spatial parts (``to_tangent``).
         """
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
@@ -185,16 +230,15 @@ class Hyperbolic(Manifold):
             _, tape = self.geodesic_tape(x, y, t)
         r_x, r_y, u_x, u_y, p, u_p = tape
         t = self.expand(t)
-        x0, y0, p0 = x[..., :1], y[..., :1], p[..., :1]
-        at_x, at_y = x0 <= np.minimum(y0, p0), y0 <= p0
-        q = np.where(at_x, x, np.where(at_y, y, p))
-        u_q = np.where(at_x, u_x, np.where(at_y, u_y, u_p))
-        normal = w + _minkowski(w, q)[..., None] * q - _minkowski(w, u_q)[..., None] * u_q
-        a = _minkowski(w, u_p)[..., None]
-        return r_x * normal + (a * (1.0 - t)) * u_x, r_y * normal + (a * t) * u_y
+        a = _tangent_inner(*np.broadcast_arrays(p, w, u_p))[..., None]
+        normal = w - a * u_p
+        w_x = self.to_tangent(x, r_x * normal + (a * (1.0 - t)) * u_x)
+        return w_x, self.to_tangent(y, r_y * normal + (a * t) * u_y)
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
-        return _minkowski(u, v)
+        """The Minkowski product of tangent vectors at ``x`` (:func:`_tangent_inner`)."""
+        x, u, v = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (x, u, v)))
+        return _tangent_inner(x, u, v)
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
         r""":math:`2\operatorname{arsinh}\sqrt{(z - 1)/2}`, ``z - 1`` as in :meth:`_frame`."""
@@ -205,16 +249,20 @@ class Hyperbolic(Manifold):
         :math:`w + \frac{\langle y, w\rangle_M}{1 - \langle x, y\rangle_M}\,(x + y)`.
 
         Transport along a geodesic moves only the plane of ``x`` and ``y``, and in it sends
-        the unit velocity at ``x`` to that at ``y``; this form says so without the unit
-        velocity, whose construction from :math:`\log_x y` cancels far out (an error of 20
-        for unit ``w`` at points 7 from the origin and 13.7 apart).  Here the only
-        rounding is that of :math:`\langle y, w\rangle_M` and of the sum.
+        the unit velocity :math:`u_x` at ``x`` to that at ``y``; this form says so without
+        normalising a logarithm, which cancels far out (an error of 20 for unit ``w`` at
+        points 7 from the origin and 13.7 apart).  :math:`\langle y, w\rangle_M` is
+        :math:`\sinh d\,\langle u_x, w\rangle`, a product of tangent vectors at ``x``
+        (:func:`_tangent_inner`).
         """
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         w = np.asarray(w, dtype=float)
-        zm1 = self._frame(x, y)[0]  # 1 - <x, y> = 2 + (z - 1)
-        return w + (_minkowski(y, w)[..., None] / (2.0 + zm1)) * (x + y)
+        x, y, w = np.broadcast_arrays(x, y, w)
+        zm1, _, _, diff = self._frame(x, y)
+        # <y, w> = sinh d <u_x, w>, the product of tangent vectors at x; 1 - <x, y> = 2 + (z - 1)
+        along = _tangent_inner(x, w, diff - zm1 * x)[..., None] / (2.0 + zm1)
+        return self.to_tangent(y, w + along * (x + y))
 
     def vector_transport(
         self, x: ArrayLike, y: ArrayLike, w: ArrayLike, *, ambient: bool = False
@@ -231,16 +279,17 @@ class Hyperbolic(Manifold):
         x = np.asarray(x, dtype=float)
         v = np.asarray(v, dtype=float)
         w = np.asarray(w, dtype=float)
-        d = np.sqrt(np.maximum(_minkowski(v, v), 0.0))[..., None]
+        x, v, w = np.broadcast_arrays(x, v, w)
+        d = np.sqrt(np.maximum(_tangent_inner(x, v, v), 0.0))[..., None]
         unit = v / np.where(d > 0, d, 1.0)
-        return w + _minkowski(w, unit)[..., None] * ((np.cosh(d) - 1.0) * unit + np.sinh(d) * x)
+        along = _tangent_inner(x, w, unit)[..., None]
+        return w + along * ((np.cosh(d) - 1.0) * unit + np.sinh(d) * x)
 
     def jacobi_scale(self, x: ArrayLike, v: ArrayLike, w: ArrayLike, s: ArrayLike) -> Array:
-        v = np.asarray(v, dtype=float)
-        w = np.asarray(w, dtype=float)
+        x, v, w = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (x, v, w)))
         s = self.expand(s)
-        d2 = np.maximum(_minkowski(v, v), 0.0)[..., None]
-        along = (_minkowski(w, v)[..., None] / np.where(d2 > 0, d2, 1.0)) * v
+        d2 = np.maximum(_tangent_inner(x, v, v), 0.0)[..., None]
+        along = (_tangent_inner(x, w, v)[..., None] / np.where(d2 > 0, d2, 1.0)) * v
         return s * along + beta_weight(-d2, s) * (w - along)
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
@@ -292,9 +341,19 @@ class Hyperbolic(Manifold):
         return self._lift(r[..., None] * direction)
 
     def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
-        x = np.asarray(x, dtype=float)
-        v = np.asarray(v, dtype=float)
-        return v + _minkowski(x, v)[..., None] * x
+        r"""The tangent vector at ``x`` with the spatial part of ``v``: time part
+        :math:`\bar x\cdot\bar v/x_0`.
+
+        A projection onto :math:`T_x` along the time axis, not the Minkowski-orthogonal
+        :math:`v + \langle x, v\rangle_M x`: that one turns a rounding δ of ``v`` into
+        :math:`\langle x, \delta\rangle_M x`, of order :math:`\varepsilon|v|x_0^2` far out,
+        while every product here (:func:`_tangent_inner`) reads tangent vectors by their
+        spatial parts alone.
+        """
+        x, v = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(v, dtype=float))
+        xs, vs = x[..., 1:], v[..., 1:]
+        x0 = np.sqrt(1.0 + np.sum(xs * xs, axis=-1, keepdims=True))
+        return np.concatenate([np.sum(xs * vs, axis=-1, keepdims=True) / x0, vs], axis=-1)
 
     @staticmethod
     def _lift(bar: Array) -> Array:

@@ -81,10 +81,13 @@ class Sphere(Manifold):
         x = np.asarray(x, dtype=float)
         if _kernels.AVAILABLE and x.size >= _kernels.MIN_BATCH * self.point_shape[0]:
             return _kernels.geodesic_tape(x, y, t)
-        cos_d, sin_d, d, unit = self._frame(x, np.asarray(y, dtype=float))
+        _, _, d, unit = self._frame(x, np.asarray(y, dtype=float))
         td = self.expand(t) * d
         cos_td, sin_td = np.cos(td), np.sin(td)
-        return cos_td * x + sin_td * unit, (cos_d, sin_d, d, unit, cos_td, sin_td)
+        # cos d and sin d of the angle itself, as cos td and sin td at t = 1, not the
+        # <x, y> and |y - <x, y> x| it came from: then the adjoint's weights are exactly 0
+        # and 1 at the ends (near antipodal points sin(arctan2(s, c)) and s differ by ε/s)
+        return cos_td * x + sin_td * unit, (np.cos(d), np.sin(d), d, unit, cos_td, sin_td)
 
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         return _dot(u, v)
