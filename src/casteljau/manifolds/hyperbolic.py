@@ -35,6 +35,24 @@ def _tangent_inner(x: Array, u: Array, v: Array) -> Array:
     return perp + (ur * vr)[..., 0] / (1.0 + nx2[..., 0])
 
 
+def _polar_pair(x: Array, y: Array) -> tuple[Array, ...]:
+    r"""What the accurate pair formulas of :class:`Hyperbolic` share, from spatial parts:
+    ``x0, y0`` (lifted), the radii ``|x̄|, |ȳ|`` (``(..., 1)``), the unit :math:`\hat x`,
+    :math:`\hat x - \hat y`, :math:`\sinh(r_x - r_y)`, :math:`|\bar y|^2 - |\bar x|^2`
+    and :math:`\bar y - \bar x`."""
+    xs, ys = x[..., 1:], y[..., 1:]
+    sq_x = np.sum(xs * xs, axis=-1, keepdims=True)
+    sq_y = np.sum(ys * ys, axis=-1, keepdims=True)
+    x0, y0, nx, ny = np.sqrt(1.0 + sq_x), np.sqrt(1.0 + sq_y), np.sqrt(sq_x), np.sqrt(sq_y)
+    step = ys - xs
+    radial = np.sum(step * (xs + ys), axis=-1, keepdims=True)  # |ȳ|² - |x̄|², no cancelling
+    weight = nx * y0 + ny * x0
+    sinh_dr = -radial / np.where(weight > 0, weight, 1.0)
+    ux = xs / np.where(nx > 0, nx, 1.0)
+    turn = ux - ys / np.where(ny > 0, ny, 1.0)
+    return x0, y0, nx, ny, ux, turn, sinh_dr, radial, step
+
+
 def _sinh_ratio(sinh_ds: Array, d: Array, sinh_d: Array, s: Array) -> Array:
     """``sinh(d s)/sinh(d)`` from its parts, the series ``s (1 + d² (s² - 1)/6)`` at small d."""
     small = d < 1e-6
@@ -121,19 +139,8 @@ class Hyperbolic(Manifold):
         Minkowski norm of :math:`y - zx`, whose coordinates far out are of order
         :math:`z\cosh r` (a relative error 1e-9 for points 14 apart, 8 out).
         """
-        xs, ys = x[..., 1:], y[..., 1:]
-        x0 = np.sqrt(1.0 + np.sum(xs * xs, axis=-1, keepdims=True))
-        y0 = np.sqrt(1.0 + np.sum(ys * ys, axis=-1, keepdims=True))
-        nx = np.sqrt(np.sum(xs * xs, axis=-1, keepdims=True))
-        ny = np.sqrt(np.sum(ys * ys, axis=-1, keepdims=True))
-        step = ys - xs
-        radial = np.sum(step * (xs + ys), axis=-1, keepdims=True)  # |ȳ|² - |x̄|²
-        weight = nx * y0 + ny * x0
-        sinh_dr = -radial / np.where(weight > 0, weight, 1.0)
+        x0, y0, nx, ny, _, turn, sinh_dr, radial, step = _polar_pair(x, y)
         along = sinh_dr * sinh_dr / (1.0 + np.sqrt(1.0 + sinh_dr * sinh_dr))
-        ux = xs / np.where(nx > 0, nx, 1.0)
-        uy = ys / np.where(ny > 0, ny, 1.0)
-        turn = ux - uy
         zm1 = along + 0.5 * nx * ny * np.sum(turn * turn, axis=-1, keepdims=True)
         sinh_d = np.sqrt(zm1) * np.sqrt(zm1 + 2.0)
         # beyond z ~ 1e154 (d ~ 355) squares of coordinates overflow: no number here means
@@ -249,20 +256,49 @@ class Hyperbolic(Manifold):
         :math:`w + \frac{\langle y, w\rangle_M}{1 - \langle x, y\rangle_M}\,(x + y)`.
 
         Transport along a geodesic moves only the plane of ``x`` and ``y``, and in it sends
-        the unit velocity :math:`u_x` at ``x`` to that at ``y``; this form says so without
-        normalising a logarithm, which cancels far out (an error of 20 for unit ``w`` at
-        points 7 from the origin and 13.7 apart).  :math:`\langle y, w\rangle_M` is
-        :math:`\sinh d\,\langle u_x, w\rangle`, a product of tangent vectors at ``x``
-        (:func:`_tangent_inner`).
+        the unit velocity :math:`u_x` at ``x`` to that at ``y``: with
+        :math:`a = \langle w, u_x\rangle`, the result is :math:`(w - a u_x) + a u_y`, the
+        same as the closed form since :math:`\langle y, w\rangle_M = a\sinh d` and
+        :math:`u_y - u_x = (z - 1)(x + y)/\sinh d`.  The unit velocities are those of
+        :meth:`_directions`, not a normalised logarithm, which cancels far out (an error of
+        20 for unit ``w`` at points 7 from the origin and 13.7 apart), and ``a`` is a
+        product of tangent vectors at ``x`` (:func:`_tangent_inner`).
         """
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         w = np.asarray(w, dtype=float)
         x, y, w = np.broadcast_arrays(x, y, w)
-        zm1, _, _, diff = self._frame(x, y)
-        # <y, w> = sinh d <u_x, w>, the product of tangent vectors at x; 1 - <x, y> = 2 + (z - 1)
-        along = _tangent_inner(x, w, diff - zm1 * x)[..., None] / (2.0 + zm1)
-        return self.to_tangent(y, w + along * (x + y))
+        zm1, _, sinh_d, diff = self._frame(x, y)
+        u_x, u_y = self._directions(x, y, zm1, sinh_d, diff)
+        along = self._along_direction(x, y, w, sinh_d)
+        # the normal part, then the part along the geodesic: w + a (u_y - u_x) in that
+        # order, since u_y - u_x = (z - 1)(x + y)/sinh d is large where both are
+        return self.to_tangent(y, (w - along * u_x) + along * u_y)
+
+    @staticmethod
+    def _along_direction(x: Array, y: Array, w: Array, sinh_d: Array) -> Array:
+        r""":math:`\langle w, u_x\rangle` for ``w`` tangent at ``x`` and :math:`u_x` the unit
+        velocity towards ``y`` (``(..., 1)``), without forming :math:`u_x`.
+
+        Far out, :math:`u_x = (y - zx)/\sinh d` is mostly radial and its part orthogonal
+        to :math:`\hat x` is :math:`\bar y_\perp/\sinh d`, small beside its rounding
+        :math:`\varepsilon|u_x|`.  Written out, with :math:`\bar y_\perp =
+        |\bar y|\,((\hat x\cdot t)\hat x - t)`, :math:`t = \hat x - \hat y`,
+
+        .. math::
+
+            \sinh d\,\langle w, u_x\rangle = \bar w_\perp\cdot\bar y_\perp
+                - \frac{\hat x\cdot\bar w}{x_0}\Bigl(\sinh(r_x - r_y)
+                + |\bar y|\,x_0\,\tfrac12|t|^2\Bigr).
+        """
+        x0, _, _, ny, ux, turn, sinh_dr, _, _ = _polar_pair(x, y)
+        ws = w[..., 1:]
+        w_radial = np.sum(ux * ws, axis=-1, keepdims=True)
+        y_perp = ny * (np.sum(ux * turn, axis=-1, keepdims=True) * ux - turn)
+        perp = np.sum((ws - w_radial * ux) * y_perp, axis=-1, keepdims=True)
+        half_turn = 0.5 * np.sum(turn * turn, axis=-1, keepdims=True)
+        radial = -(w_radial / x0) * (sinh_dr + ny * x0 * half_turn)
+        return (perp + radial) / np.where(sinh_d > 0, sinh_d, np.inf)
 
     def vector_transport(
         self, x: ArrayLike, y: ArrayLike, w: ArrayLike, *, ambient: bool = False
