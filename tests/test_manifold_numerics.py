@@ -178,3 +178,101 @@ def test_spd_maps_work_wherever_check_point_accepts(condition):
 
         error = np.max(np.abs(round_trip(x, y, w) - w))
         assert error < 20 * _spread(round_trip, (x, y, w), rng) + 1e-15 * np.abs(w).max()
+
+
+def test_grassmann_log_near_the_cut_locus_at_the_floor():
+    """Largest principal angle π/2 − δ: the log went through (XᵀY)⁻¹ and erred by ε/δ
+    (8.6e-8 at δ = 1e-10); the CS-decomposition form reads the angle by atan2."""
+    from casteljau import Grassmann
+
+    M = Grassmann(5, 2)
+    rng = np.random.default_rng(40)
+    for delta in (1e-4, 1e-7, 1e-10):
+        full = np.linalg.qr(rng.standard_normal((5, 5)))[0]
+        x, rest = full[:, :2], full[:, 2:]
+        a = np.linalg.qr(rng.standard_normal((2, 2)))[0]
+        b = np.linalg.qr(rng.standard_normal((3, 2)))[0]
+        theta = np.array([0.7, np.pi / 2 - delta])
+        y = (x @ a * np.cos(theta) + rest @ b * np.sin(theta)) @ np.linalg.qr(
+            rng.standard_normal((2, 2))
+        )[0]
+        log = (rest @ b * theta) @ a.T  # the lift at x, whatever the basis of y
+        assert np.abs(M.log(x, y) - log).max() < 1e-14
+        # the geodesic's end spans y, and its adjoint is consistent with it
+        end = M.geodesic(x, y, 1.0)
+        assert np.abs(end @ end.T - y @ y.T).max() < 1e-14
+
+
+def test_spd_geodesic_ends_at_y_when_ill_conditioned():
+    """Condition numbers 1e10: g(1) missed y by 5e-11 relative (L Q Σ² Qᵀ Lᵀ); as the Gram
+    product of L_Y V it is y to rounding, and symmetric positive definite in between."""
+    M = SPD(3)
+    rng = np.random.default_rng(41)
+    for _ in range(10):
+        x, y = _ill_conditioned(rng, 3, 1e10), _ill_conditioned(rng, 3, 1e10)
+        assert np.abs(M.geodesic(x, y, 1.0) - y).max() < 1e-14 * np.abs(y).max()
+        assert np.abs(M.geodesic(x, y, 0.0) - x).max() < 1e-14 * np.abs(x).max()
+        # the y-part of the adjoint at t = 1 is the identity
+        w = M.random_tangent(y, rng)
+        assert np.abs(M.adjoint_geodesic(x, y, 1.0, w)[1] - w).max() < 1e-13 * np.abs(w).max()
+        for t in (0.3, 0.7):
+            assert np.linalg.eigvalsh(M.geodesic(x, y, t))[0] > 0
+
+
+def test_spd_log_at_tiny_distances_keeps_its_digits():
+    """d = 1e-12: L⁻¹L_Y rounds the distance against the identity, and the log erred by 7%
+    of itself.  Here X = LLᵀ and Y = L(I + E)Lᵀ are exact, so the log is L log(I + E) Lᵀ."""
+    M = SPD(3)
+    lower = np.array([[1.0, 0.0, 0.0], [3.0, 1.0, 0.0], [-5.0, 7.0, 0.5]])
+    s = np.array([[2.0, -1.0, 3.0], [-1.0, 5.0, 1.0], [3.0, 1.0, -4.0]])
+    for power in (20, 30, 40):
+        e = 2.0**-power * s
+        x = lower @ lower.T
+        y = x + lower @ e @ lower.T  # exact: integers plus 2^-power integers
+        log = lower @ (e - e @ e / 2 + e @ e @ e / 3) @ lower.T
+        scale = np.abs(log).max()
+        assert np.abs(M.log(x, y) - log).max() < 1e-13 * scale
+        exact = np.sqrt(np.sum(np.log1p(np.linalg.eigvalsh(e)) ** 2))
+        assert abs(M.dist(x, y) - exact) < 1e-13 * exact
+
+
+@pytest.mark.parametrize("n", [4, 5])
+def test_rotation_geodesic_near_pi_extrapolated(n):
+    """A plane at π − δ: the angles of eigh(i log Q) carry some ulps of π, which the geodesic
+    multiplies by t (3.4e-14 at t = 2.5); re-read from the Rayleigh quotients of Q they are
+    exact to ε.  From I at integer t the geodesic is a power of y: yᵀ, y, y², y³."""
+    rng = np.random.default_rng(42 + n)
+    M = Rotations(n)
+    worst = 0.0
+    for delta in (1e-4, 1e-7, 1e-10):
+        for _ in range(3):
+            others = list(rng.uniform(0.3, 2.5, n // 2 - 1))
+            y = _rotation([np.pi - delta, *others], rng, n)[0]
+            for t, power in ((-1.0, y.T), (1.0, y), (2.0, y @ y), (3.0, y @ y @ y)):
+                worst = max(worst, np.abs(M.geodesic(np.eye(n), y, t) - power).max())
+    assert worst < 7e-15  # y³ itself rounds by a few ulps
+
+
+@pytest.mark.parametrize(
+    "manifold, point",
+    [
+        (SPD(3), lambda rng: _ill_conditioned(rng, 3, 1e7) / 1e7),  # entries ≤ 1
+        (Hyperbolic(2), lambda rng: _far_pair(Hyperbolic(2), rng, 9.0, 1.0)[0]),
+        (Rotations(3), lambda rng: Rotations(3).random_point(rng)),
+    ],
+    ids=["SPD3", "H2", "SO3"],
+)
+def test_rounding_scale_is_how_far_a_rounding_moves_a_point(manifold, point):
+    """The solvers' floors start from ``rounding_scale``: one rounding of the coordinates
+    moves a point by at most a few ε times it, and random roundings come within a factor
+    of 30 of that (SPD far from the identity: ε times the condition number, where the
+    largest entry would claim a million times less)."""
+    rng = np.random.default_rng(2)
+    eps = np.finfo(float).eps
+    for _ in range(5):
+        x = point(rng)
+        scale = manifold.rounding_scale(x)
+        rounded = [x * (1.0 + rng.choice([-1.0, 1.0], x.shape) * eps / 2) for _ in range(10)]
+        moved = max(float(manifold.dist(x, manifold.project(r))) for r in rounded)
+        assert moved <= 4 * eps * scale
+        assert moved >= eps * scale / 30

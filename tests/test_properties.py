@@ -1,10 +1,15 @@
 """Property battery of the fitting objective and of ``fit``, on every manifold, degrees 2-5.
 
 The generators and checks live in ``properties_battery.py`` (shared with
-``benchmarks/battery.py``); see there for what each property means.  By default a few
-problems per manifold and degree (well under a minute in all); the tests marked
-``sweep`` run many more, all time changes at every degree, and 10001 and 30001 samples
-(several minutes: ``pytest -m sweep tests/test_properties.py``).
+``benchmarks/battery.py``); see there for what each property means.  Problems are drawn
+in every regime (``REGIMES``: ordinary, far data, long steps, unequal segments, all
+three) on every manifold and at every degree, and gradients are checked along a random
+direction and control point by control point.  By default a few problems per manifold
+and degree, at most four points of each checked one by one (under a minute in all); the
+tests marked ``sweep`` run many more, every point, all time changes at every degree, and
+10001 and 30001 samples (several minutes: ``pytest -m sweep tests/test_properties.py``).
+A failing problem's note names its case and number; ``python tests/properties_battery.py
+MANIFOLD DEGREE SEED K`` shows it point by point.
 """
 
 from __future__ import annotations
@@ -18,10 +23,13 @@ from properties_battery import (
     ISOMETRY_GRADIENT_TOLERANCE,
     LARGE_SAMPLES,
     MANIFOLDS,
+    REGIMES,
     TANGENCY_TOLERANCE,
     TIME_CHANGE_DISTANCE_TOLERANCE,
     TIME_CHANGES,
+    UNEQUAL_RATIO,
     Isometry,
+    RoundingProbe,
     Spec,
     Tally,
     TimeChangeProblem,
@@ -29,16 +37,23 @@ from properties_battery import (
     case_rng,
     cost_rounding,
     draw_admissible,
+    draw_spec,
     dyadic_times,
     gradient_check,
+    gradient_problem,
     isometry_check,
+    length_scale,
     measured_rounding,
     off_tangent,
+    point_labels,
+    pointwise_check,
     random_isometry,
+    regime_of,
     run_gradient_case,
     run_isometry_case,
     run_time_change_case,
     time_change_check,
+    unequal_times,
     unit_tangent,
 )
 
@@ -70,6 +85,10 @@ LARGE_CASES = [_case(e, k, LARGE_SAMPLES[0]) for e in MANIFOLDS for k in DEGREES
 def _assert_clean(tally, what: str) -> None:
     assert tally.checks > 0, f"{what}: no check counted (all noisy): {tally.summary()}"
     assert tally.failures == 0, f"{what}: {tally.summary()}"
+    if tally.pointwise is not None:
+        points = tally.pointwise
+        assert points.checks > 0, f"{what} point by point: all noisy: {points.summary()}"
+        assert points.failures == 0, f"{what} point by point: {points.summary()}"
 
 
 # -- the battery, default size ---------------------------------------------------------
@@ -77,8 +96,19 @@ def _assert_clean(tally, what: str) -> None:
 
 @pytest.mark.parametrize(("entry", "degree"), CASES)
 def test_gradient(entry, degree):
-    """Gradient against two central differences; uneven, offset and scaled times."""
-    _assert_clean(run_gradient_case(entry, degree, problems=3), "gradient")
+    """Gradient against two central differences, along a random direction and, at the
+    perturbed initial point, at three control points one by one (those by the junctions
+    first; one on grids of over 1000 samples, where a cost takes up to 0.2 s); uneven,
+    offset and scaled times; the problems in three of the regimes (the four degrees meet
+    all five)."""
+    tally = run_gradient_case(
+        entry, degree, 3, max_points=_default_points, pointwise_at=("initial",)
+    )
+    _assert_clean(tally, "gradient")
+
+
+def _default_points(problem) -> int:
+    return 1 if (problem.samples or 0) > 1000 else 3
 
 
 @pytest.mark.parametrize(("entry", "degree"), CASES)
@@ -99,7 +129,13 @@ def test_time_change(entry, degree, change):
 @pytest.mark.sweep
 @pytest.mark.parametrize(("entry", "degree"), CASES)
 def test_gradient_sweep(entry, degree):
-    _assert_clean(run_gradient_case(entry, degree, problems=12, seed=1), "gradient")
+    # every point, at both points; on grids of over 1000 samples four (0.2 s a cost on SO(4))
+    tally = run_gradient_case(entry, degree, problems=12, seed=1, max_points=_sweep_points)
+    _assert_clean(tally, "gradient")
+
+
+def _sweep_points(problem) -> int | None:
+    return 4 if (problem.samples or 0) > 1000 else None
 
 
 @pytest.mark.sweep
@@ -111,7 +147,14 @@ def test_gradient_many_samples(entry, degree, samples):
     for seed in range(2, 5):
         tally.merge(
             run_gradient_case(
-                entry, degree, 1, seed, (samples,), optimised_share=0.0, hard_first=False
+                entry,
+                degree,
+                1,
+                seed,
+                (samples,),
+                optimised_share=0.0,
+                hard_first=False,
+                max_points=4,
             )
         )
         if tally.checks or tally.failures:
@@ -269,3 +312,139 @@ def test_cases_are_repeatable_and_times_exact():
     tau = dyadic_times(case_rng("times"), 6)
     np.testing.assert_array_equal((tau + 1e12) - 1e12, tau)
     assert isinstance(problem_a, FittingProblem) and spec_a.offset == 1e12
+
+
+# -- control point by control point, and noise that hides nothing ---------------------------
+
+
+def _junction_point(problem) -> int:
+    """A free point next to an inner junction if there is one (else the middle one)."""
+    labels = point_labels(problem)
+    near = [i for i, label in enumerate(labels) if "<p_" in label]
+    return near[len(near) // 2] if near else len(labels) // 2
+
+
+def _one_point_wrong(problem, i: int, factor: float):
+    def gradient(y):
+        g = problem.gradient(y).copy()
+        g[i] = factor * g[i]
+        return g
+
+    return gradient
+
+
+@pytest.mark.parametrize("entry", ENTRY_PARAMS)
+def test_pointwise_check_finds_the_wrong_point(entry):
+    """One point's gradient 0.5 % wrong (by a junction, where the C¹ map joins two
+    segments): the pointwise check fails there and nowhere else, and names it worst."""
+    problem, x, _ = _unit_problem(entry, samples=None)
+    i = _junction_point(problem)
+    assert not pointwise_check(problem, x, case_rng("points", entry)).failures
+    check = pointwise_check(
+        problem, x, case_rng("points", entry), _one_point_wrong(problem, i, 1.005)
+    )
+    assert [check.checks[j].point for j in check.failures] == [i]
+    assert check.checks[check.worst].point == i
+    assert 2e-3 < check.checks[check.worst].error < 1e-2
+
+
+@pytest.mark.parametrize("name", ["R3", "S2", "SO3", "SPD3", "Gr52"])
+def test_noise_excuses_no_larger_error(name):
+    """At a step so small that rounding spoils the differences (1e-7 of the length scale)
+    every check of the right gradient is unresolved, and none fails; a point's gradient
+    2 % wrong, an error beyond ten times that noise, still fails: noise excuses errors of
+    its own size only."""
+    problem, x, _ = _unit_problem(ENTRIES[name], samples=None)
+    eps = 1e-7 * length_scale(problem, x)
+    right = pointwise_check(problem, x, case_rng("noise", name), eps=eps)
+    assert right.noisy == len(right.checks) and not right.failures
+    i = _junction_point(problem)
+    wrong = pointwise_check(
+        problem, x, case_rng("noise", name), _one_point_wrong(problem, i, 1.02), eps=eps
+    )
+    assert [wrong.checks[j].point for j in wrong.failures] == [i]
+    assert 1e-6 < wrong.checks[wrong.failures[0]].resolution < 2e-3  # unresolved, failed
+
+
+def _far_spd_problem():
+    """A far SPD(3) problem of the battery (data 6 to 8 from the identity): ill-conditioned
+    (its cost noisier than a well-conditioned evaluation's), its gradient right."""
+    case = gradient_problem(
+        ENTRIES["SPD3"],
+        4,
+        0,
+        99,
+        (None, 101, 201),
+        optimised_share=0.0,
+        hard_first=False,
+        regimes=("far",),
+    )
+    return case.problem, case.points[0][1]
+
+
+def test_a_noisy_gradient_is_no_excuse():
+    """Where the problem is ill-conditioned the check measures how much the gradient
+    moves under rounding, and an error of that size is noise -- but only as much as the
+    cost's own noise explains: a gradient with errors of 1e-3 that jump at every call
+    fails, while the library's passes."""
+    problem, x = _far_spd_problem()
+    assert RoundingProbe(problem, x).ill
+    right = gradient_check(problem, x, case_rng("wobble"))
+    assert not right.failed and right.error < 1e-6
+    noise = case_rng("wobble-noise")
+
+    def noisy(y):
+        g = problem.gradient(y)
+        return g * (1.0 + 1e-3 * noise.standard_normal(g.shape[:1]))[:, None, None]
+
+    check = gradient_check(problem, x, case_rng("wobble"), gradient=noisy)
+    assert check.gradient_noise > 1e-4  # the gradient moves under rounding ...
+    assert check.failed and not check.noisy  # ... and is no less wrong for it
+    points = pointwise_check(problem, x, case_rng("wobble"), gradient=noisy)
+    assert len(points.failures) >= len(points.checks) // 2
+
+
+@pytest.mark.parametrize("entry", ENTRY_PARAMS)
+def test_regimes_reach_far_long_and_unequal(entry):
+    """The generators deliver their regimes: on Hⁿ and SPD the far data from 6 to 8 from
+    the origin, on compact manifolds far steps 0.85 to 0.97 of the injectivity radius, long
+    steps from the upper 40 % of ``long_step``, unequal segments in ratios 2.5 to 4."""
+    M = entry.manifold
+    rng = case_rng("regimes", entry)
+    far = draw_spec(entry, rng, 3, regime="far")
+    long = draw_spec(entry, rng, 3, regime="long")
+    extreme = draw_spec(entry, rng, 5, regime="extreme")
+    if entry.far_steps is not None:
+        assert far.steps == entry.far_steps and 0.85 * entry.injectivity <= far.steps[0]
+    if entry.far_distance is not None:
+        assert entry.far_distance[0] <= far.start <= entry.far_distance[1]
+        data = build_problem(entry, far, rng).data
+        if entry.origin is not None:  # (a step keeps the nearest of 30 tries if none is in)
+            d = M.dist(entry.origin, data)
+            assert 6.0 - 1e-9 <= d[0] <= 8.0 + 1e-9 and np.all(d <= 8.0 + far.steps[1])
+    assert long.steps == (0.6 * entry.long_step, entry.long_step)
+    assert extreme.unequal and extreme.segments is None and extreme.degree == 5
+    steps = np.diff(unequal_times(rng, 8))
+    ratio = steps[1:] / steps[:-1]
+    assert np.all(np.maximum(ratio, 1 / ratio) > 0.9 * UNEQUAL_RATIO[0])
+    assert np.all(np.maximum(ratio, 1 / ratio) < 1.1 * UNEQUAL_RATIO[1])
+    assert np.all((ratio[1:] > 1) != (ratio[:-1] > 1))  # alternately longer and shorter
+
+
+def test_every_case_meets_every_regime():
+    """Three problems per case (the default run): the four degrees of a manifold meet all
+    five regimes; one per case meets four."""
+    met = {regime_of(REGIMES, degree, k) for degree in DEGREES for k in range(3)}
+    assert met == set(REGIMES)
+    assert len({regime_of(REGIMES, degree, 0) for degree in DEGREES}) == 4
+
+
+def test_gradient_problems_do_not_depend_on_the_run():
+    """Problem k of a case is the same problem in a run of 2 or of 12: a failure's repro
+    is its case and number."""
+    entry = ENTRIES["H2"]
+    a = gradient_problem(entry, 3, 1)
+    b = gradient_problem(entry, 3, 1)
+    np.testing.assert_array_equal(a.problem.data, b.problem.data)
+    np.testing.assert_array_equal(a.points[0][1], b.points[0][1])
+    assert str(a.spec) == str(b.spec)

@@ -242,7 +242,8 @@ class FittingProblem:
         knots = frozen(shifted_knots)
         self.layout = C1Layout(knots, degree, interpolation)
         self.manifold = Power(manifold, self.layout.n_free)
-        self._point_scale = max(1.0, float(np.max(np.abs(data))))
+        # how far a rounding moves a datum, in the manifold's distance (over ε)
+        self._point_scale = self.base.rounding_scale(data)
         self._last_parts: tuple[Array, float, float] | None = None
         weight = self.rule.weight
         if not (np.all(np.isfinite(weight)) and np.all(weight > 0)):
@@ -619,12 +620,14 @@ class FittingProblem:
     def cost_noise(self, cost: float) -> float:
         r"""Absolute rounding noise of a computed cost value ``cost`` (for the solvers).
 
-        Every squared distance :math:`d^2` in :math:`F` comes from points stored to an
-        absolute precision :math:`\delta \approx 4\varepsilon\max|d_i|` (ambient
-        coordinates), so it carries an error of about :math:`2d\delta` of random sign,
-        plus :math:`\delta^2`.  Summed over the acceleration's stencils (weights
-        :math:`\omega_j`) and the data terms (weight :math:`\lambda w_i/2`), errors of
-        random sign add in quadrature; with both parts bounded by ``cost``:
+        Every squared distance :math:`d^2` in :math:`F` comes from points stored to a
+        precision :math:`\delta \approx 4\varepsilon s` in the manifold's distance, ``s``
+        the data's :meth:`~casteljau.manifolds.Manifold.rounding_scale` (the largest
+        coordinate on most manifolds, the largest condition number on SPD), so it carries
+        an error of about :math:`2d\delta` of random sign, plus :math:`\delta^2`.  Summed
+        over the acceleration's stencils (weights :math:`\omega_j`) and the data terms
+        (weight :math:`\lambda w_i/2`), errors of random sign add in quadrature; with both
+        parts bounded by ``cost``:
 
         .. math:: 2\delta\sqrt{F\max_j\omega_j} + \delta^2\textstyle\sum_j\omega_j
                   + \delta\sqrt{2\lambda F\max_i w_i}
@@ -646,7 +649,7 @@ class FittingProblem:
     def decrement_floor(self) -> float:
         r"""Rounding floor of the Newton decrement :math:`\tfrac12\langle g, Pg\rangle`.
 
-        A rounding error :math:`\delta = 4\varepsilon\max|d_i|` (as in :meth:`cost_noise`:
+        A rounding error :math:`\delta = 4\varepsilon s` (as in :meth:`cost_noise`:
         a few units of rounding of the points' coordinates, which every geodesic of the
         De Casteljau tree adds to) in one second difference or one data residual moves the
         gradient by :math:`2\omega_j\delta` times its row, and the decrement by at most

@@ -228,6 +228,18 @@ class Manifold(ABC):
         shape = np.broadcast_shapes(self.batch_shape(x), self.batch_shape(y))
         return np.full(shape, np.inf)
 
+    def rounding_scale(self, x: ArrayLike) -> float:
+        """How far one rounding of the coordinates moves a point of the stack ``x``, at most,
+        in this manifold's distance and in units of the rounding ε (at least 1).
+
+        The solvers' rounding floors start from it (:meth:`FittingProblem.cost_noise
+        <casteljau.FittingProblem.cost_noise>`).  Default: the largest coordinate, right
+        where the metric is the ambient one up to a bounded factor (ℝⁿ, Sⁿ, SO(n), the
+        Grassmannian) and on the hyperboloid, where a coordinate of size :math:`x_0`
+        carries an error of about :math:`\varepsilon x_0` in the distance.
+        """
+        return max(1.0, float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0)))
+
     def zero_vector(self, x: ArrayLike) -> Array:
         """The zero tangent vector at ``x``."""
         return np.zeros(np.shape(x))

@@ -115,32 +115,69 @@ class Grassmann(Manifold):
         return self._polar_step(y)
 
     @staticmethod
-    def _log_factors(x: Array, y: Array) -> tuple[Array, Array, Array]:
-        r"""Thin SVD factors ``(U, Θ, Wᵀ)`` of :math:`\log_X Y = U\Theta W^\top`.
+    def _log_matrix(x: Array, y: Array) -> Array:
+        r""":math:`\log_X Y`, horizontal at ``X`` to rounding.
 
-        Raises ``ValueError`` at the cut locus: where :math:`X^\top Y` is singular or
-        a principal angle is within about 1e-12 of π/2 (:math:`\tan\theta > 10^{12}`).
+        From the CS decomposition rather than :math:`(I - XX^\top)Y(X^\top Y)^{-1}`: that
+        inverse amplifies the rounding of :math:`X^\top Y` by :math:`1/\cos\theta_k`, which
+        blows up near the cut locus (a principal angle :math:`\pi/2 - \delta`: errors
+        :math:`\varepsilon/\delta` where the logarithm itself moves by ε).  Instead, with the
+        SVD :math:`X^\top Y = A\cos(\Theta)B^\top`, the columns of
+        :math:`P = (I - XX^\top)YB` are orthogonal with norms :math:`\sin\theta_i`, so
+        :math:`\log_X Y = P\,\Theta/\sin(\Theta)\,A^\top` with
+        :math:`\theta_i = \operatorname{atan2}(\|P_i\|, \cos\theta_i)` (no division by a
+        small cosine; :math:`\Theta/\sin\Theta \to 1` for tiny angles, where ``B`` is
+        ill-determined but only the polar factor :math:`BA^\top` matters).
+
+        Raises ``ValueError`` at the cut locus: where a principal angle is within about
+        1e-12 of π/2 (:math:`\tan\theta > 10^{12}`).
         """
         m = _t(x) @ y
         b = y - x @ m  # (I - X X^T) Y
-        try:
-            tangent = _t(np.linalg.solve(_t(m), _t(b)))  # B M^{-1} = U tan(Θ) W^T
-            with np.errstate(invalid="ignore"):
-                u, tan, wt = _svd(tangent)
-            singular = not np.all(tan[..., 0] < 1e12)  # also catches NaN
-        except np.linalg.LinAlgError:
-            singular = True
+        with np.errstate(invalid="ignore"):
+            a, cos, bt = _svd(m)
+            p = b @ _t(bt)  # columns: sin θ_i times orthonormal directions
+            sin = np.sqrt(np.sum(p * p, axis=-2))
+            singular = not np.all(sin < 1e12 * cos)  # also catches NaN
         if singular:
             raise ValueError(
                 "Grassmann.log: the subspaces have a principal angle π/2, "
                 "the logarithm is not unique"
             )
-        return u, np.arctan(tan), wt
+        theta = np.arctan2(sin, cos)
+        ratio = np.divide(theta, sin, out=np.ones_like(sin), where=sin > 0)
+        return (p * ratio[..., None, :]) @ _t(a)
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
-        u, theta, wt = self._log_factors(x, np.asarray(y, dtype=float))
-        return self.to_tangent(x, (u * theta[..., None, :]) @ wt)
+        return self.to_tangent(x, self._log_matrix(x, np.asarray(y, dtype=float)))
+
+    @classmethod
+    def _log_factors(cls, x: Array, y: Array) -> tuple[Array, Array, Array]:
+        r"""Thin SVD factors ``(U, Θ, Wᵀ)`` of :math:`\log_X Y = U\Theta W^\top`.
+
+        Where all principal angles are below about 1 (:math:`\tan\theta \le 1.5`), as the
+        SVD of :math:`(I - XX^\top)Y(X^\top Y)^{-1} = U\tan(\Theta)W^\top` (one small solve:
+        the inverse amplifies rounding by at most :math:`1/\cos\theta \le 1.8` there);
+        elsewhere -- towards the cut locus, where that amplification grows without bound --
+        as the SVD of :meth:`_log_matrix` (the SVD keeps ``U`` orthonormal also where tiny
+        angles cluster, which ``P`` with its columns normalised would not).
+        """
+        m = _t(x) @ y
+        try:
+            tangent = _t(np.linalg.solve(_t(m), _t(y - x @ m)))
+            with np.errstate(invalid="ignore"):
+                u, tan, wt = _svd(tangent)
+        except np.linalg.LinAlgError:
+            return _svd(cls._log_matrix(x, y))
+        theta = np.arctan(tan)
+        far = ~(tan[..., 0] <= 1.5)  # also NaN
+        if np.any(far):
+            if np.ndim(far) == 0:
+                return _svd(cls._log_matrix(x, y))
+            x, y = np.broadcast_arrays(x, y)
+            u[far], theta[far], wt[far] = _svd(cls._log_matrix(x[far], y[far]))
+        return u, theta, wt
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)

@@ -35,6 +35,9 @@ class Power(Manifold):
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         return self.base.log(x, y)
 
+    def rounding_scale(self, x: ArrayLike) -> float:
+        return self.base.rounding_scale(x)
+
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         scale = self.base.ambient_metric
         if scale is not None and np.shape(u) == np.shape(v) == self.point_shape:

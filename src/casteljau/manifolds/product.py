@@ -87,6 +87,11 @@ class Product(Manifold):
         parts = zip(self.factors, self.split(x), self.split(y), strict=True)
         return np.min([f.cut_locus_margin(a, b) for f, a, b in parts], axis=0)
 
+    def rounding_scale(self, x: ArrayLike) -> float:
+        """The largest of the factors' (:meth:`Manifold.rounding_scale`)."""
+        parts = zip(self.factors, self.split(x), strict=True)
+        return max(f.rounding_scale(part) for f, part in parts)
+
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
         parts = zip(self.factors, self.split(x), self.split(u), self.split(v), strict=True)
         return sum(f.inner(xi, ui, vi) for f, xi, ui, vi in parts)

@@ -126,6 +126,21 @@ def _eigh_skew(omega: Array) -> tuple[Array, Array]:
     return np.linalg.eigh(1j * omega)
 
 
+def _eigh_skew_refined(omega: Array, q: Array) -> tuple[Array, Array]:
+    r""":func:`_eigh_skew` of :math:`\Omega = \log Q`, with the angles re-read from ``Q``.
+
+    The angles ``μ`` from ``eigh`` carry the backward error of :math:`\Omega` and of the
+    eigensolver, some ulps of :math:`\|\Omega\|` (about π near the cut locus), which
+    the geodesic multiplies by ``t`` -- 1e-14 at ``t = 2.5``, 50 ulps of the point.  The
+    eigenvectors are accurate to that error over the gaps between the angles, and the
+    Rayleigh quotients :math:`\lambda_j = u_j^HQu_j = e^{-i\mu_j}` to ε, so each angle is
+    corrected by the small angle of :math:`\lambda_je^{i\mu_j}` (no branch to choose).
+    """
+    mu, u = _eigh_skew(omega)
+    rayleigh = np.sum(np.conj(u) * (q @ u), axis=-2)
+    return mu - np.angle(rayleigh * np.exp(1j * mu)), u
+
+
 def _expm_skew(omega: Array) -> Array:
     r""":math:`\exp(\Omega) = U \operatorname{diag}(e^{-i\mu}) U^H` of skew matrices, any size."""
     mu, u = _eigh_skew(omega)
@@ -354,7 +369,7 @@ class Rotations(Manifold):
         x = np.asarray(x, dtype=float)
         q = np.swapaxes(x, -1, -2) @ np.asarray(y, dtype=float)
         if self.n != 3:
-            return _eigh_skew(_logm_rotation(q))
+            return _eigh_skew_refined(_logm_rotation(q), q)
         v = _log_vector3(q)
         theta = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
         half = 0.5 * theta

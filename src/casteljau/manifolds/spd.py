@@ -70,12 +70,72 @@ def _whitened_point(x: ArrayLike, y: ArrayLike) -> tuple[Array, Array, Array, Ar
     quarter of the small eigenvalues negative.  :math:`L_YV = LQ\Sigma` whitens ``y`` in
     the eigenbasis ``Q`` (:meth:`SPD.transport`).
     """
-    lower, inverse = _factor(x)
-    lower_y = _factor(y)[0]
+    lower, inverse, sigma, q, frame_y, _, _ = _whitened_pair(x, y)
+    return lower, inverse, sigma, q, frame_y
+
+
+def _whitened_pair(x: ArrayLike, y: ArrayLike, factor: tuple | None = None) -> tuple[Array, ...]:
+    """:func:`_whitened_point`, and also :math:`L_Y^{-1}` and ``V`` (``factor``: ``L``, ``L⁻¹``
+    of ``x`` if known)."""
+    lower, inverse = _factor(x) if factor is None else factor
+    lower_y, inverse_y = _factor(y)
     q, singular, vt = np.linalg.svd(inverse @ lower_y)
     if np.any(singular <= 0):
         raise ValueError("SPD: the second argument is not positive definite")
-    return lower, inverse, 2.0 * np.log(singular), q, lower_y @ _t(vt)
+    sigma = 2.0 * np.log(singular)
+    # The SVD has a normwise backward error: a singular value s_i of M comes with a relative
+    # error ε s_1/s_i, which the logarithm turns into an absolute error of σ_i and then
+    # ‖X‖ε s_1/s_i in log_X Y (5e-10 for s_1/s_3 = 4e3 against a floor of 3e-12).  The
+    # reciprocal 1/s_i = ‖M⁻¹q_i‖ = ‖L_Y⁻¹(Lq_i)‖ (a singular vector: stationary in q_i)
+    # errs by ε s_i/s_n instead: the lower half of the spectrum is read from that side.
+    from_y = -2.0 * np.log(np.linalg.norm(inverse_y @ (lower @ q), axis=-2))
+    lower_half = sigma < 0.5 * (sigma[..., :1] + sigma[..., -1:])
+    sigma = np.where(lower_half, from_y, sigma)
+    return lower, inverse, sigma, q, lower_y @ _t(vt), inverse_y, _t(vt)
+
+
+#: Largest Frobenius norm of the whitened difference for which :func:`_near_log` is used
+#: (its eigenvalues then lie in [-0.4, 0.4], their logarithms in [-0.51, 0.34]).
+_NEAR = 0.4
+
+
+def _whitened_difference(x: ArrayLike, y: ArrayLike) -> tuple[Array, ...]:
+    r"""``L``, ``L⁻¹`` of ``x``, :math:`D = L^{-1}(Y - X)L^{-\top}`, where ``y`` is near
+    ``x`` (:math:`\|D\|_F \le` ``_NEAR``, False also for NaN), and ``y``; all broadcast.
+
+    :math:`L^{-1}YL^{-\top} = I + D`, and :math:`Y - X` carries the whole distance exactly
+    (the subtraction of close numbers is exact), where :math:`L^{-1}L_Y` rounds it against
+    the identity: :func:`_whitened_point` errs by ε times the condition number of ``L`` in
+    ``σ``, all of the logarithm at tiny distances (7% at d = 1e-12).  Away from ``x`` the
+    eigenvalues of :math:`I + D` lose the relative accuracy of the small ones (see there),
+    hence the bound.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    lower, inverse = _factor(x)
+    d = _sym(inverse @ (y - x) @ _t(inverse))
+    lower, inverse, d, y = np.broadcast_arrays(lower, inverse, d, y)
+    near = np.sqrt(np.sum(d * d, axis=(-2, -1))) <= _NEAR
+    return lower, inverse, d, near, y
+
+
+def _near_log(d: Array) -> tuple[Array, Array]:
+    r"""``σ = log1p(λ)`` and ``Q`` of :math:`D = Q\operatorname{diag}(\lambda)Q^\top`."""
+    lam, q = np.linalg.eigh(d)
+    return np.log1p(lam), q
+
+
+def _by_route(near: Array, near_route, far_route) -> Array:
+    """``near_route(index)`` where ``near``, ``far_route(index)`` elsewhere."""
+    if np.all(near):
+        return near_route(...)
+    if not np.any(near):
+        return far_route(...)
+    first = near_route(near)
+    out = np.empty(near.shape + first.shape[1:])
+    out[near] = first
+    out[~near] = far_route(~near)
+    return out
 
 
 class SPD(Manifold):
@@ -127,13 +187,30 @@ class SPD(Manifold):
         return _apply(lower @ q, np.exp(mu))
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
-        lower, _, sigma, q, _ = _whitened_point(x, y)
-        return _sym(_apply(lower @ q, sigma))
+        lower, inverse, d, near, y = _whitened_difference(x, y)
+
+        def near_route(i):
+            sigma, q = _near_log(d[i])
+            return _sym(_apply(lower[i] @ q, sigma))
+
+        def far_route(i):
+            sigma, q = _whitened_pair(None, y[i], (lower[i], inverse[i]))[2:4]
+            return _sym(_apply(lower[i] @ q, sigma))
+
+        return _by_route(near, near_route, far_route)
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
-        _, inverse = _factor(x)
-        singular = np.linalg.svd(inverse @ _factor(y)[0], compute_uv=False)
-        return 2.0 * np.sqrt(np.sum(np.log(singular) ** 2, axis=-1))
+        _, inverse, d, near, y = _whitened_difference(x, y)
+
+        def near_route(i):
+            sigma = np.log1p(np.linalg.eigvalsh(d[i]))
+            return np.sqrt(np.sum(sigma * sigma, axis=-1))
+
+        def far_route(i):
+            singular = np.linalg.svd(inverse[i] @ _factor(y[i])[0], compute_uv=False)
+            return 2.0 * np.sqrt(np.sum(np.log(singular) ** 2, axis=-1))
+
+        return _by_route(near, near_route, far_route)
 
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
         r"""Parallel transport along the geodesic from ``x`` to ``y``: :math:`EWE^\top`,
@@ -186,17 +263,39 @@ class SPD(Manifold):
     def _tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, ...]:
         r"""What the geodesic and its adjoint share.
 
-        :math:`A = LQ`, :math:`B = L^{-\top}Q`, :math:`\sigma` and :math:`e^{t\sigma}`, where
-        :math:`X = LL^\top` and :math:`L^{-1}YL^{-\top} = Q\operatorname{diag}(e^\sigma)Q^\top`.
+        From the SVD :math:`L^{-1}L_Y = Q\Sigma V^\top` (:func:`_whitened_pair`):
+        :math:`F_0 = LQ`, :math:`F_1 = L_YV = LQ\Sigma`, :math:`\sigma = 2\log\Sigma`, the
+        factor :math:`F_t = LQ\Sigma^t` of :math:`g(t) = F_tF_t^\top` and its inverse
+        transposed, each taken from the end nearer to ``t``: :math:`F_0\Sigma^t` and
+        :math:`L^{-\top}Q\Sigma^{-t}` for :math:`t \le 1/2`, :math:`F_1\Sigma^{t-1}` and
+        :math:`L_Y^{-\top}V\Sigma^{1-t}` beyond.
         """
-        lower, inverse, sigma, q, _ = _whitened_point(x, y)
-        grow = np.exp(np.asarray(t, dtype=float)[..., None] * sigma)
-        return lower @ q, _t(inverse) @ q, sigma, grow
+        lower, inverse, sigma, q, frame_y, inverse_y, v = _whitened_pair(x, y)
+        frame_x = lower @ q
+        t = np.asarray(t, dtype=float)[..., None]
+        late = t > 0.5
+        half = 0.5 * sigma
+        power = np.where(late, (t - 1.0) * half, t * half)[..., None, :]
+        late = late[..., None]
+        factor = np.where(late, frame_y, frame_x) * np.exp(power)
+        cofactor = np.where(late, _t(inverse_y) @ v, _t(inverse) @ q) * np.exp(-power)
+        return frame_x, frame_y, cofactor, sigma, factor
 
     def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, tuple]:
-        r""":math:`g(t; X, Y) = A\operatorname{diag}(e^{t\sigma})A^\top`; one Cholesky, one eigh."""
+        r""":math:`g(t; X, Y) = F_tF_t^\top`, a Gram product (symmetric positive semidefinite
+        for every ``t``, and ``y`` to rounding at ``t = 1``); one Cholesky per point, one SVD.
+
+        :math:`g(t) = L Q\Sigma^{2t}Q^\top L^\top` evaluated as it stands amplifies the
+        rounding of ``L``, ``Q`` and the small singular values by the condition number of
+        the whitened point near ``t = 1`` (``g(1)`` then misses ``y`` by 1e-10 relative at
+        condition 1e10, and far-apart points lose 1e-7): the factor :math:`F_t` is taken from
+        the end nearer to ``t``, :math:`LQ\Sigma^t` or :math:`L_YV\Sigma^{t-1}` (same matrix:
+        :math:`LQ\Sigma = L_YV`), so only the moderate powers :math:`\Sigma^{\pm1/2}` and the
+        extrapolation's own growth meet the rounding.
+        """
         tape = self._tape(x, y, t)
-        return _apply(tape[0], tape[3]), tape
+        factor = tape[4]
+        return _sym(factor @ _t(factor)), tape
 
     def adjoint_geodesic(
         self, x: ArrayLike, y: ArrayLike, t: ArrayLike, w: ArrayLike, tape: object = None
@@ -206,30 +305,32 @@ class SPD(Manifold):
         In the frame :math:`X = I` (isometry :math:`Z \mapsto L^{-1}ZL^{-\top}`) the
         geodesic is :math:`Q\operatorname{diag}(e^{s\sigma})Q^\top`, transport along it
         is a congruence by :math:`Qe^{s\sigma/2}Q^\top`, and the curvature eigenbasis is
-        the entries in ``Q``-coordinates.  With :math:`\tilde W = B^\top wB` (``w`` in
-        ``Q``-coordinates at :math:`X = I`), :math:`\sigma^+_{ij} = \sigma_i + \sigma_j` and
+        the entries in ``Q``-coordinates.  With :math:`\tilde W = F_t^{-1}wF_t^{-\top}` (``w``
+        whitened at :math:`g(t) = F_tF_t^\top`, see :meth:`_tape`; in ``Q``-coordinates) and
         :math:`K_{ij} = -\tfrac14(\sigma_i - \sigma_j)^2`, that gives
 
         .. math::
 
-            w_x = A\bigl[\tilde W \circ e^{-t\sigma^+/2} \circ \beta(K, 1 - t)\bigr]A^\top,
+            w_x = F_0\bigl[\tilde W \circ \beta(K, 1 - t)\bigr]F_0^\top,
             \qquad
-            w_y = A\bigl[\tilde W \circ e^{(1-t)\sigma^+/2} \circ \beta(K, t)\bigr]A^\top
+            w_y = F_1\bigl[\tilde W \circ \beta(K, t)\bigr]F_1^\top
 
-        (at ``y`` whitened by :math:`G = LQe^{\sigma/2}Q^\top`, :math:`GG^\top = Y`, in
-        which the transported ``w`` has the same coordinates as at ``x``).  One
-        congruence in, two out; no factorisation given the tape.
+        (at ``y`` whitened by :math:`F_1 = L_YV`, :math:`F_1F_1^\top = Y`, in which the
+        transported ``w`` has the same coordinates as at ``x``).  Whitening at :math:`g(t)`
+        through ``x``'s factors for ``t`` near 1 scaled the rounding of :math:`L^{-1}` by
+        :math:`e^{\sigma^+/2}`, up to the condition number of the whitened point (``w_y`` at
+        ``t = 1``, the identity, off by 1e-12 relative at condition 1e10): ``y``'s factors
+        are used there.  One congruence in, two out; no factorisation given the tape.
         """
         if tape is None:
             tape = self._tape(x, y, t)
-        a, b, sigma, _ = tape
+        frame_x, frame_y, cofactor, sigma, _ = tape
         t = self.expand(t)
-        coords = _t(b) @ np.asarray(w, dtype=float) @ b
-        plus = 0.5 * (sigma[..., :, None] + sigma[..., None, :])
+        coords = _t(cofactor) @ np.asarray(w, dtype=float) @ cofactor
         kappa = -0.25 * (sigma[..., :, None] - sigma[..., None, :]) ** 2
-        to_x = np.exp(-t * plus) * beta_weight(kappa, 1.0 - t)
-        to_y = np.exp((1.0 - t) * plus) * beta_weight(kappa, t)
-        return _sym(a @ (to_x * coords) @ _t(a)), _sym(a @ (to_y * coords) @ _t(a))
+        w_x = frame_x @ (beta_weight(kappa, 1.0 - t) * coords) @ _t(frame_x)
+        w_y = frame_y @ (beta_weight(kappa, t) * coords) @ _t(frame_y)
+        return _sym(w_x), _sym(w_y)
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         x = self._as_points(x)
@@ -257,6 +358,18 @@ class SPD(Manifold):
                 f"{low[i]:.3g} to {high[i]:.3g}"
             )
         return x
+
+    def rounding_scale(self, x: ArrayLike) -> float:
+        r"""The largest condition number of the points (at least 1).
+
+        A rounding :math:`|\delta X_{ij}| \le \varepsilon|X_{ij}|` of the entries moves
+        ``X`` by :math:`\|X^{-1/2}\,\delta X\,X^{-1/2}\| \le \varepsilon\|X\|\,\|X^{-1}\|`
+        in the affine-invariant distance: far from the identity, ε times the condition
+        number, not ε times the largest entry.
+        """
+        eigenvalues = np.linalg.eigvalsh(_sym(np.asarray(x, dtype=float)))
+        low, high = eigenvalues[..., 0], eigenvalues[..., -1]
+        return max(1.0, float(np.max(high / np.maximum(low, 1e-300), initial=1.0)))
 
     def project(self, x: ArrayLike) -> Array:
         """Symmetric part with its eigenvalues floored at ``1e-12`` times the largest.
