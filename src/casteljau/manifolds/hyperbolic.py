@@ -402,5 +402,17 @@ class Hyperbolic(Manifold):
         size = (size,) if np.isscalar(size) else tuple(size)
         return self._lift(rng.standard_normal((*size, self.n)))
 
+    def random_tangent(self, x: ArrayLike, rng: np.random.Generator) -> Array:
+        """A standard normal tangent vector at the origin, transported to ``x``: isotropic
+        in :math:`T_x` (a projected ambient Gaussian is not: far out its directions
+        depend on the projection, radial for the Minkowski one, angular for ``to_tangent``)."""
+        x = np.asarray(x, dtype=float)
+        origin = np.zeros(x.shape)
+        origin[..., 0] = 1.0
+        at_origin = np.concatenate(
+            [np.zeros((*x.shape[:-1], 1)), rng.standard_normal((*x.shape[:-1], self.n))], axis=-1
+        )
+        return self.transport(origin, x, at_origin)
+
     def __repr__(self) -> str:
         return f"Hyperbolic({self.n})"
