@@ -254,7 +254,19 @@ class EuclideanRef(Reference):
         return norm * _unit(rng.standard_normal(self.n))
 
 
-class SphereRef(Reference):
+class _FramedRef(Reference):
+    """A reference whose ``log`` and ``dist`` come from ``_frame(x, y) = (d, unit)``, the
+    distance and the unit initial velocity (the sphere's and the hyperboloid's)."""
+
+    def log(self, x, y):
+        d, unit = self._frame(x, y)
+        return d * unit
+
+    def dist(self, x, y):
+        return self._frame(x, y)[0]
+
+
+class SphereRef(_FramedRef):
     r"""Sⁿ ⊂ ℝⁿ⁺¹: :math:`\exp_x v = \cos|v|\,x + \sin|v|\,v/|v|`; with
     :math:`u = y - \langle x, y\rangle x`,
     :math:`d = \operatorname{atan2}(|u|, \langle x, y\rangle)`, :math:`\log_x y = d\,u/|u|`;
@@ -288,13 +300,6 @@ class SphereRef(Reference):
         d = mp.sqrt(np.sum(v * v))
         return mp.cos(d) * x + (mp.sin(d) / d if d > 0 else 1) * v
 
-    def log(self, x, y):
-        d, unit = self._frame(x, y)
-        return d * unit
-
-    def dist(self, x, y):
-        return self._frame(x, y)[0]
-
     def transport(self, x, y, w):
         d, unit = self._frame(x, y)
         return w + np.sum(w * unit) * ((mp.cos(d) - 1) * unit - mp.sin(d) * x)
@@ -323,7 +328,7 @@ def _minkowski(a, b):
     return np.sum(a[1:] * b[1:]) - a[0] * b[0]
 
 
-class HyperbolicRef(Reference):
+class HyperbolicRef(_FramedRef):
     r"""Hⁿ, hyperboloid model: with :math:`u = y + \langle x, y\rangle_M x` (computed as
     :math:`(y - x) + \langle x, y - x\rangle_M x`, no cancellation at small distances),
     :math:`d = \operatorname{arsinh}\|u\|_M`, :math:`\log_x y = d\,u/\|u\|_M`;
@@ -368,13 +373,6 @@ class HyperbolicRef(Reference):
     def exp(self, x, v):
         d = mp.sqrt(max(_minkowski(v, v), 0))
         return mp.cosh(d) * x + (mp.sinh(d) / d if d > 0 else 1) * v
-
-    def log(self, x, y):
-        d, unit = self._frame(x, y)
-        return d * unit
-
-    def dist(self, x, y):
-        return self._frame(x, y)[0]
 
     def transport(self, x, y, w):
         d, unit = self._frame(x, y)
