@@ -160,3 +160,37 @@ def test_without_matplotlib(monkeypatch, sphere_fit):
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stderr
+
+
+def test_pictures_a_user_would_show(sphere_fit):
+    """What looking at the pictures asked for: hollow data under the lines, legends outside
+    the map, units on the speed axis (km/h on the Earth for dated tracks), a title, and no
+    control-point markers covering a curve of many segments."""
+    tracks = _tracks()
+    ax = plot.plot_lonlat(tracks)
+    fig = ax.figure
+    fig.canvas.draw()
+    legend = ax.get_legend().get_window_extent()
+    assert legend.x0 >= ax.get_window_extent().x1  # beside the map, not on it
+    data_lines = [line for line in ax.lines if line.get_linestyle() == "None"]
+    assert data_lines and all(line.get_markerfacecolor() == "white" for line in data_lines)
+    plt.close(fig)
+
+    hours = np.datetime64("2020-09-01T00") + np.arange(8) * np.timedelta64(6, "h")
+    lon, lat = np.linspace(120, 135, 8), np.linspace(15, 30, 8)
+    dated = casteljau.fit(casteljau.Sphere(2), lonlat_to_sphere(lon, lat), hours, lam=10.0)
+    ax = plot.plot_speed(dated)
+    labels = [a.get_ylabel() for a in ax.figure.axes] + [
+        child.get_ylabel() for child in ax.child_axes
+    ]
+    assert "speed (rad/h)" in labels and "km/h on the Earth" in labels
+    plt.close(ax.figure)
+
+    ax = plot.plot_sphere(sphere_fit)
+    assert ax.get_title().startswith("Sphere(2):")
+    plt.close(ax.figure)
+    many = np.linspace(0.0, 1.0, 40)
+    track = lonlat_to_sphere(100 + 30 * many, 10 + 20 * many)
+    ax = plot.plot_sphere(casteljau.fit(casteljau.Sphere(2), track, lam=10.0))
+    assert len(ax.collections) <= 2  # the wireframe and the data: no control points
+    plt.close(ax.figure)

@@ -88,7 +88,7 @@ def _fig7(options) -> object:
     left.tick_params(labelsize=7)
     left.legend(fontsize="small", loc="upper left")
     _initial_speed(right, initial, 1601)
-    plot_speed(result, right, samples=1601, label="optimum")
+    plot_speed(result, right, samples=1601, label="optimum", legend="best")
     _ls_speed(right, ls, 1601)
     return fig
 
@@ -102,9 +102,9 @@ def _fig8(options) -> object:
         f"Fig. 8  S², geodesic case (λ = ∞):  A = {result.acceleration:.2e},  "
         f"distance to the great circle {distance:.1e}"
     )
-    plot_sphere(result, left, initial=initial, view=(10.0, 10.0))
+    plot_sphere(result, left, initial=initial, view=(10.0, 10.0), title=False)
     _initial_speed(right, initial, 201)
-    plot_speed(result, right, samples=201, label="optimum")
+    plot_speed(result, right, samples=201, label="optimum", legend="best")
     right.set_xlabel("t")
     return fig
 
@@ -116,7 +116,9 @@ def _fig9(options) -> object:
     path = fit_path(S2, ex.DATA_TABLE1, FIG9_LAMS, samples=100, init=initial, **options)
     interp = interpolate(S2, ex.DATA_TABLE1, samples=100, init=initial, **options)
     fig, left, right = _figure("Fig. 9  S², Table 1's data:  the λ family")
-    plot_sphere(interp, left, initial=initial, color="tab:red", label="λ = ∞", tangents=False)
+    plot_sphere(
+        interp, left, initial=initial, color="tab:red", label="λ = ∞", tangents=False, title=False
+    )
     colours = plt.get_cmap("viridis")(np.linspace(0.0, 0.9, len(FIG9_LAMS)))
     for lam, res, colour in zip(path.lams, path.results, colours, strict=True):
         _, points = res.curve.sample(400)
@@ -158,12 +160,12 @@ def _fig10(options) -> object:
     fig, left, right = _figure(
         f"Fig. 10  S², λ = 10:  LS F = {ls_cost:.4f},  optimum F = {result.cost:.4f}"
     )
-    plot_sphere(result, left, initial=initial, label="optimum (ours)")
+    plot_sphere(result, left, initial=initial, label="optimum (ours)", title=False)
     left.plot(*ls.sample(400)[1].T, color="tab:orange", linestyle=":", linewidth=2.5, label="LS")
     left.legend(fontsize="small", loc="upper left")
     _initial_speed(right, initial, 1601)
     _ls_speed(right, ls, 1601)
-    plot_speed(result, right, samples=1601, label="optimum")
+    plot_speed(result, right, samples=1601, label="optimum", legend="best")
     right.set_xlabel("t")
     return fig
 
@@ -186,12 +188,12 @@ def _fig11(options) -> object:
         f"optimum F = {result.cost:.4f} (paper 0.2909)",
         fontsize=10,
     )
-    plot_frames(SimpleNamespace(curve=blended, problem=problem), left)
-    plot_frames(result, right, data=False)
+    plot_frames(SimpleNamespace(curve=blended, problem=problem), left, control_points=True)
+    plot_frames(result, right, data=False, control_points=True)
     left.set_title("blended spline [GMA18]", fontsize=9, color="tab:orange")
     right.set_title("optimum (ours)", fontsize=9, color=CURVE_COLOR)
     _initial_speed(bottom, initial, 401)
-    plot_speed(result, bottom, samples=401, label="optimum")
+    plot_speed(result, bottom, samples=401, label="optimum", legend="best")
     plot_speed(
         blended,
         bottom,
@@ -259,6 +261,6 @@ def write_figures(
     for name in names:
         fig = _DRAW[name](solver_options)
         path = out / f"{name}.png"
-        save_figure(fig, path, dpi=DPI)
+        save_figure(fig, path, dpi=DPI, tight=False)  # the paper's figure size, exactly
         written.append(path)
     return written

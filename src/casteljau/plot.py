@@ -49,15 +49,21 @@ def _pyplot():
     return plt
 
 
-def save_figure(fig, path, dpi: int = 100) -> None:
-    """Write ``fig`` as a PNG to ``path`` (folders created, written atomically), then close it."""
+def save_figure(fig, path, dpi: int = 100, tight: bool = True) -> None:
+    """Write ``fig`` as a PNG to ``path`` (folders created, written atomically), then close it.
+
+    ``tight`` trims the margins to what is drawn, legends outside the axes included;
+    ``False`` keeps the figure's own size in pixels.
+    """
     import os
 
     from .io import write_atomically
 
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     try:
-        write_atomically(path, lambda f: fig.savefig(f, dpi=dpi, format="png"))
+        # tight: labels and legends placed outside the axes are kept, not clipped
+        box = "tight" if tight else None
+        write_atomically(path, lambda f: fig.savefig(f, dpi=dpi, format="png", bbox_inches=box))
     finally:
         _pyplot().close(fig)
 
@@ -79,8 +85,20 @@ def _new_axes(ax, projection: str | None = None, figsize=(5.0, 5.0)):
     if ax is not None:
         return ax
     plt = _pyplot()
-    fig = plt.figure(figsize=figsize)
-    return fig.add_subplot(projection=projection) if projection else fig.add_subplot()
+    if projection:
+        return plt.figure(figsize=figsize).add_subplot(projection=projection)
+    # constrained layout: axis labels and outside legends fit in the figure
+    return plt.figure(figsize=figsize, layout="constrained").add_subplot()
+
+
+def _title(result: Any, curve: BezierCurve) -> str:
+    """``M: n points, λ = …`` of a fit result (the manifold alone for a bare curve)."""
+    problem = getattr(result, "problem", None)
+    if problem is None:
+        return repr(curve.manifold)
+    lam = getattr(problem, "lam", None)
+    text = "interpolation" if lam is None or np.isinf(lam) else f"λ = {lam:.3g}"
+    return f"{curve.manifold!r}: {len(np.asarray(problem.data))} points, {text}"
 
 
 def _time_label(curve: BezierCurve) -> str:
@@ -102,12 +120,13 @@ def plot_sphere(
     data: Any = None,
     initial: BezierCurve | None = None,
     samples: int = 400,
-    control_points: bool = True,
-    tangents: bool = True,
+    control_points: bool | None = None,
+    tangents: bool | None = None,
     wireframe: bool = True,
     color: str = CURVE_COLOR,
     label: str | None = None,
     view: tuple[float, float] | None = None,
+    title: str | bool = True,
 ):
     """The curve on the sphere S², in the look of the paper's Figs 3 and 8–10.
 
@@ -117,6 +136,10 @@ def plot_sphere(
     opposite directions show the C¹ condition.  ``initial`` adds another curve, dashed
     black (the paper's starting curve).  ``data`` overrides a result's data.  ``view``
     is ``(elevation, azimuth)`` in degrees; by default the camera looks at the curve.
+    ``title``: a string, ``True`` for the manifold, the number of points and λ, or
+    ``False``.  The data are drawn first and small, so that they do not hide the curve;
+    control points and tangents are drawn by default only for curves of at most 12
+    segments (beyond, their markers would cover the curve).
     """
     curve, result_data, _ = _unpack(result)
     if not isinstance(curve.manifold, Sphere) or curve.manifold.n != 2:
@@ -130,6 +153,9 @@ def plot_sphere(
         lon, lat = sphere_to_lonlat(centre / max(np.linalg.norm(centre), 1e-12))
         view = (float(np.clip(lat, -60, 60)), float(lon))
     ax.view_init(elev=view[0], azim=view[1])
+    # draw in the order given (wireframe, data, curve, markers), not by mean depth, which
+    # puts a scatter of many data over the curve; the camera faces the curve anyway
+    ax.computed_zorder = False
     if wireframe:
         u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
         ax.plot_wireframe(
@@ -139,16 +165,31 @@ def plot_sphere(
             color="0.82",
             linewidth=0.4,
         )
+    if data is not None:
+        ax.scatter(
+            *np.asarray(data).reshape(-1, 3).T,
+            color=DATA_COLOR,
+            s=7,
+            alpha=0.8,
+            depthshade=False,
+            label="data",
+            zorder=2,
+        )
     if initial is not None:
         _, start = initial.sample(int(samples))
         ax.plot(*start.T, color="black", linestyle="--", linewidth=1.2, label="initial")
-    ax.plot(*points.T, color=color, linewidth=2.0, label=label)
+    ax.plot(*points.T, color=color, linewidth=2.0, label=label or "curve", zorder=3)
     control = curve.control_points
+    few = len(control) <= 12
+    control_points = few if control_points is None else control_points
+    tangents = few if tangents is None else tangents
     if control_points:
         inner = control[:, 1:-1].reshape(-1, 3)
         junctions = curve.junctions()
-        ax.scatter(*inner.T, color=CONTROL_COLOR, s=16, depthshade=False)
-        ax.scatter(*junctions.T, color=DATA_COLOR, edgecolor="black", s=22, depthshade=False)
+        ax.scatter(*inner.T, color=CONTROL_COLOR, s=16, depthshade=False, zorder=4)
+        ax.scatter(
+            *junctions.T, color=DATA_COLOR, edgecolor="black", s=22, depthshade=False, zorder=4
+        )
     if tangents:
         M = curve.manifold
         base = np.concatenate([control[:, 0], control[:, -1]])
@@ -160,16 +201,17 @@ def plot_sphere(
             color=TANGENT_COLOR,
             linewidth=1.2,
             arrow_length_ratio=0.25,
+            zorder=4,
         )
-    if data is not None:
-        ax.scatter(*np.asarray(data).reshape(-1, 3).T, color=DATA_COLOR, s=14, depthshade=False)
     ax.set_xlim(-1, 1)
     ax.set_ylim(-1, 1)
     ax.set_zlim(-1, 1)
     ax.set_box_aspect((1, 1, 1), zoom=1.35)
     ax.set_axis_off()
+    if title:
+        ax.set_title(title if isinstance(title, str) else _title(result, curve), fontsize=10)
     if created:
-        ax.figure.subplots_adjust(0, 0, 1, 1)
+        ax.figure.subplots_adjust(0, 0, 1, 0.95 if title else 1)
     return ax
 
 
@@ -238,7 +280,15 @@ def plot_lonlat(
     # the common centre: circular mean of every track's points
     every = np.concatenate([line for _, line, _ in drawn])
     centre = float(np.rad2deg(np.arctan2(np.sum(every[:, 1]), np.sum(every[:, 0]))))
-    ax = _new_axes(ax, figsize=(7.0, 4.5))
+    every_lat = np.rad2deg(np.arcsin(np.clip(every[:, 2], -1.0, 1.0)))
+    # a degree of longitude is cos(latitude) of a degree of latitude: the map's aspect at
+    # the tracks' middle latitude, and a new figure shaped to it (no blank margins)
+    stretch = 1.0 / max(np.cos(np.deg2rad(np.median(every_lat))), 0.2)
+    if ax is None:
+        turn = np.unwrap(np.deg2rad(sphere_to_lonlat(every, convention="180")[0]))
+        wide = max(np.rad2deg(np.ptp(turn)), 1.0) / stretch
+        tall = max(np.ptp(every_lat), 1.0)
+        ax = _new_axes(ax, figsize=(float(np.clip(4.2 * wide / tall + 1.2, 3.5, 11.0)), 4.2))
     # many tracks: smaller dots, so that the data do not hide the fitted lines
     marker = 3.0 if len(drawn) <= 12 else 1.0
     seen_lon, seen_lat = [], []
@@ -248,14 +298,25 @@ def plot_lonlat(
         reference = centre + float(_wrap180(np.asarray(lon[0] - centre)))
         lon, lat = sphere_to_lonlat(line, convention=reference)
         text = labels[i] if labels is not None else name
-        ax.plot(lon, lat, color=colour, linewidth=1.6, label=text)
+        ax.plot(lon, lat, color=colour, linewidth=1.6, label=text, zorder=3)
         seen_lon.append(lon)
         seen_lat.append(lat)
         if points is not None:
             plon, plat = sphere_to_lonlat(points, convention=reference)
             # data continue the curve's unwrapping: nearest turn to the curve's start
             plon = plon + 360.0 * np.round((lon[0] - plon[0]) / 360.0)
-            ax.plot(plon, plat, "o", color=colour, markersize=marker, alpha=0.8)
+            # hollow, beneath the line: the data are told from the curve at a glance
+            ax.plot(
+                plon,
+                plat,
+                "o",
+                markerfacecolor="white",
+                markeredgecolor=colour,
+                markeredgewidth=0.8,
+                markersize=marker + 1.5,
+                linestyle="none",
+                zorder=2,
+            )
             seen_lon.append(plon)
             seen_lat.append(plat)
     ax.xaxis.set_major_formatter(FuncFormatter(_lon_label))
@@ -268,23 +329,53 @@ def plot_lonlat(
     pad = 0.05 * max(np.ptp(lons), np.ptp(lats), 1.0)
     ax.set_xlim(lons.min() - pad, lons.max() + pad)
     ax.set_ylim(max(lats.min() - pad, -90.0), min(lats.max() + pad, 90.0))
-    ax.set_aspect("equal", adjustable="box")
+    ax.set_aspect(stretch, adjustable="box")
     ax.grid(True, linewidth=0.4, color="0.85")
+    _coastlines(ax)
     show = (
         legend
         if legend is not None
         else (any(n is not None for n, _, _ in drawn) or labels is not None) and len(drawn) <= 12
     )
-    if show:
-        ax.legend(fontsize="small")
+    if show:  # outside the map, where it covers no track
+        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
     plt.setp(ax.get_xticklabels(), fontsize="small")
     return ax
+
+
+def _coastlines(ax) -> None:
+    """Coastlines under the tracks where cartopy and its Natural Earth data are installed;
+    plain axes otherwise (nothing is downloaded: the data must already be there)."""
+    import os
+
+    try:
+        import cartopy
+        from cartopy.io import shapereader
+    except ImportError:
+        return
+    name = os.path.join("shapefiles", "natural_earth", "physical", "ne_110m_coastline.shp")
+    folders = [cartopy.config.get(key) for key in ("pre_existing_data_dir", "data_dir")]
+    found = [os.path.join(f, name) for f in folders if f and os.path.exists(os.path.join(f, name))]
+    if not found:
+        return
+    low, high = ax.get_xlim()
+    for geometry in shapereader.Reader(found[0]).geometries():
+        for line in getattr(geometry, "geoms", [geometry]):
+            lon, lat = np.asarray(line.coords).T
+            for turn in (-360.0, 0.0, 360.0):  # the map may be centred anywhere
+                shifted = lon + turn
+                if shifted.max() >= low and shifted.min() <= high:
+                    ax.plot(shifted, lat, color="0.6", linewidth=0.5, zorder=1)
+    ax.set_xlim(low, high)
 
 
 # -- speed ------------------------------------------------------------------------------------
 
 
 _SPEED_GID = "casteljau.plot_speed"
+_EARTH = "casteljau.plot_speed.earth"
+#: The Earth's mean radius, for speeds on S² in km.
+EARTH_RADIUS_KM = 6371.0
 
 
 def plot_speed(
@@ -298,6 +389,7 @@ def plot_speed(
     label: str | None = None,
     scale: float = 1.0,
     unit: str | None = None,
+    legend: str | None = "above",
 ):
     """Speed along ``t``: :math:`\\|\\mathbf B'(t)\\|` and the first-order differences.
 
@@ -306,7 +398,11 @@ def plot_speed(
     at the midpoints of ``samples`` equispaced times (default: the problem's ``N``, or
     401), as in Figs 7b–10b.  Grey lines mark the knots.  Call again with the same
     ``ax`` to compare curves.  ``scale`` multiplies the speeds (e.g. 6371 for km per
-    time unit on the Earth) and ``unit`` labels them.
+    time unit on the Earth) and ``unit`` labels them; by default the label gives the
+    manifold's unit of distance per unit of time (radians per hour on the sphere), and
+    on S² with times from dates a second axis on the right reads km/h on the Earth
+    (radius 6371 km).  ``legend``: ``"above"`` the plot (where it hides no line), a
+    matplotlib location such as ``"best"``, or ``None``.
     """
     curve, _, _ = _unpack(result)
     problem = getattr(result, "problem", None)
@@ -331,6 +427,19 @@ def plot_speed(
         for k in curve.times[1:-1]:
             ax.axvline(k, color="0.8", linewidth=0.6, zorder=0)
     ax.set_xlabel(_time_label(curve))
+    axis = getattr(curve, "time_axis", None)
+    per = axis.unit if axis is not None else "unit of t"
+    if unit is None and scale == 1.0:
+        radians = isinstance(curve.manifold, (Sphere, Rotations))
+        unit = f"rad/{per}" if radians else f"distance/{per}"
+        dated = axis is not None and axis.origin is not None
+        sphere = isinstance(curve.manifold, Sphere) and curve.manifold.n == 2
+        if dated and sphere and ax.get_label() != _EARTH:
+            ax.set_label(_EARTH)  # once per axes, however many curves are compared
+            earth = ax.secondary_yaxis(
+                "right", functions=(lambda v: EARTH_RADIUS_KM * v, lambda v: v / EARTH_RADIUS_KM)
+            )
+            earth.set_ylabel(f"km/{per} on the Earth")
     ax.set_ylabel("speed" if unit is None else f"speed ({unit})")
     # limits over every line drawn so far (this call may add to earlier ones)
     mine = [line for line in ax.lines if line.get_gid() == _SPEED_GID]
@@ -339,7 +448,12 @@ def plot_speed(
     ys = ys[np.isfinite(ys)]
     ax.set_xlim(float(np.min(xs)), float(np.max(xs)))
     ax.set_ylim(0.0, 1.08 * float(np.max(ys, initial=0.0)) or 1.0)
-    ax.legend(fontsize="small")
+    if legend == "above":  # where it hides no part of the lines
+        ax.legend(
+            fontsize="small", loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=2, frameon=False
+        )
+    elif legend is not None:
+        ax.legend(fontsize="small", loc=legend)
     return ax
 
 
@@ -392,15 +506,16 @@ def plot_frames(
     *,
     samples: int = 17,
     data: bool = True,
-    control_points: bool = True,
+    control_points: bool = False,
     length: float | None = None,
 ):
     """Orientations along the curve as frames of three axes (x red, y green, z blue).
 
     On ``Rotations(3)``, in the look of the paper's Fig. 11: rows of frames along a
-    time axis -- the data (top, cyan), ``samples`` equispaced points of the curve
-    (middle, blue) and the control points (bottom, green; each at its place in its
-    segment, :math:`t_i + j h_i / K`).  On ``SpecialEuclidean(3)`` the frames sit at
+    time axis -- the data (top, cyan; at most one frame per ``samples`` spacing, so that
+    dense data do not pile up), ``samples`` equispaced points of the curve (middle, blue)
+    and, with ``control_points``, the control points (bottom, green; each at its place in
+    its segment, :math:`t_i + j h_i / K`).  On ``SpecialEuclidean(3)`` the frames sit at
     the translations, along the curve's path.  ``length`` sets the size of the axes.
     """
     curve, points, times = _unpack(result)
@@ -421,12 +536,17 @@ def plot_frames(
         control_t = (knots[:-1, None] + np.diff(knots)[:, None] * offsets).reshape(-1)
         control = curve.control_points.reshape(-1, 3, 3)
         rows = [(sampled, t, CURVE_COLOR, "curve")]
-        if data and points is not None:
-            rows.insert(0, (points, times, DATA_COLOR, "data"))
-        if control_points:
-            rows.append((control, control_t, CONTROL_COLOR, "control points"))
         span = curve.domain[1] - curve.domain[0]
         step = span / max(int(samples) - 1, 1)
+        if data and points is not None:
+            # thin the data to the curve's spacing: frames closer than that overlap
+            keep = [0]
+            for i in range(1, len(times)):
+                if times[i] - times[keep[-1]] >= 0.9 * step:
+                    keep.append(i)
+            rows.insert(0, (points[keep], times[keep], DATA_COLOR, "data"))
+        if control_points:
+            rows.append((control, control_t, CONTROL_COLOR, "control points"))
         size = length if length is not None else 0.45 * step
         height = 2.6 * size
         camera = _camera(20.0, -60.0)
