@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-LINTED := $(wildcard src tests benchmarks examples)
+LINTED := $(wildcard src tests benchmarks examples docs)
 
 .PHONY: demo test lint format paper bench clean
 

@@ -4,7 +4,7 @@ Typhoon Goni (2015) on a lon/lat map and its speed, the polar wander path on the
 and orientations on SO(3) as frames.  Goni's times are shipped rescaled to [0, 1], one
 six-hourly fix being 1/54, so ``t · 324`` is hours since the first fix.
 
-Run: ``python examples/pictures.py [--out-dir docs]`` (writes ``plot_lonlat.png``,
+Run: ``python docs/make_pictures.py [--out-dir docs]`` (writes ``plot_lonlat.png``,
 ``plot_speed.png``, ``plot_sphere.png`` and ``plot_frames.png``).
 """
 
