@@ -85,10 +85,10 @@ def test_bad_tracks_are_skipped_with_a_reason(tmp_path, capsys):
     )
     assert code == 1
     err = capsys.readouterr().err
-    assert "skipped track C: row 0: latitude 95 is not in [-90, 90]" in err
+    assert "skipped track C: file row 18: lat 95 is not a latitude in [-90, 90]" in err
     assert "skipped track D: too few points (1; need at least 2)" in err
-    assert "skipped track E: times: row 0: cannot parse 'yesterday'" in err
-    assert "skipped track F: row 0: longitude is nan" in err
+    assert "skipped track E: times: file row 21: cannot parse 'yesterday'" in err
+    assert "skipped track F: file row 23: lon is missing" in err
     assert sorted(pd.read_csv(out).storm.unique()) == ["A", "B"]
     assert len(pd.read_csv(out)) == 10
 

@@ -9,6 +9,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from . import cli_checks as checks
+from .cli_checks import UsageError
 from .curve import BezierCurve, point_and_velocity
 from .io import write_atomically
 
@@ -77,13 +79,17 @@ The coordinates are one of
 
 --time names the time column: ISO-8601 date/times (output as ISO date/times) or
 numbers. --id groups the rows into tracks (one fit each, rows sorted by time); without
-it the whole table is one track. The resampled times are every --every (a duration:
-1h, 30min, 6h, 1D; a number for numeric times) or --samples equispaced times per
-track (default 101).
+it the whole table is one track (a row without an id is an error). The resampled
+times are every --every (a duration with its unit for date/times: 1h, 30min, 6h, 1D,
+500ms; a number for numeric times) or --samples equispaced times per track (default
+101), at most 20,000,000 rows in all; output date/times keep the finest of the input's
+and --every's resolution (at least whole seconds).
 
 INPUT and OUTPUT are CSV, or Parquet when the name ends in .parquet or .pq (needs
-pyarrow). pandas is needed: pip install 'casteljau[table]'. OUTPUT is written
-atomically (a temporary file, then a rename) and never over INPUT. --curves writes
+pyarrow); a CSV OUTPUT ending in .gz, .bz2 or .xz is compressed so. pandas is needed:
+pip install 'casteljau[table]'. The spaces around INPUT's column names are ignored.
+OUTPUT is written atomically (a temporary file, then a rename); it, --plot and --curves
+must be distinct files, none of them INPUT, in folders that exist. --curves writes
 the fitted curves, keyed by track id, with casteljau.save (.npz or .json); --plot
 draws the tracks and their fits to a PNG (needs matplotlib).
 
@@ -95,18 +101,19 @@ failure) to DIR as Parquet partitions, batch by batch and atomically; after an
 interruption, --resume fits only the tracks DIR does not hold yet and reads the others
 from it, so that OUTPUT is the same as without the interruption.
 
-A bad track (too few points, NaN, a latitude out of range, times that cannot be
-parsed or that repeat) is skipped with one line on stderr naming it and the reason.
+A bad track (too few points, a missing or non-numeric coordinate, a longitude outside
+[-180, 360] or a latitude outside [-90, 90], times that cannot be parsed or that all
+repeat) is skipped with one line on stderr naming it, the reason and the row: "file
+row N" counts the lines of a CSV INPUT, its header being file row 1 (Parquet: "row N",
+from 1).
 Progress over the tracks goes to stderr: a bar on a terminal (with tqdm installed),
 otherwise a line every few seconds.
 
 Exit status: 0 every track fitted, 1 some tracks skipped (or none fitted), 2 usage
-errors (bad options, missing columns, unreadable INPUT, OUTPUT = INPUT).
+errors (bad options, missing columns, unreadable INPUT, OUTPUT = INPUT, a --scheduler
+that does not answer within 5 s), 130 after Ctrl-C and 143 after SIGTERM (the pool's
+processes are stopped; OUTPUT is not written, --results keeps the batches done).
 """
-
-
-class UsageError(Exception):
-    """A mistake in the command line or the input table: exit status 2."""
 
 
 def add_fit_parser(sub) -> None:
@@ -153,10 +160,17 @@ def add_fit_parser(sub) -> None:
         help="unit of the fit's float times for date/time input (default h); λ is per this unit",
     )
     every = p.add_mutually_exclusive_group()
-    every.add_argument("--every", metavar="DURATION", help="resample every DURATION (1h, 30min)")
+    every.add_argument(
+        "--every",
+        metavar="DURATION",
+        help="resample every DURATION (1h, 30min, 10s, 500ms; a number for numeric times)",
+    )
     every.add_argument("--samples", type=int, metavar="N", help="N equispaced times per track")
     p.add_argument(
-        "--out", required=True, metavar="OUTPUT", help="resampled curves (.csv, .parquet)"
+        "--out",
+        required=True,
+        metavar="OUTPUT",
+        help="resampled curves (.csv, .csv.gz, .csv.bz2, .csv.xz, .parquet)",
     )
     p.add_argument("--plot", metavar="PNG", help="draw the tracks and the fits to this file")
     p.add_argument("--curves", metavar="FILE", help="save the fitted curves (.npz or .json)")
@@ -205,24 +219,22 @@ def _pandas():
     return pd
 
 
-def _is_parquet(path: str) -> bool:
-    return path.lower().endswith((".parquet", ".pq"))
+_is_parquet = checks.is_parquet
 
 
 def _read_table(path: str):
-    import os
-
     pd = _pandas()
-    if not os.path.isfile(path):
-        raise UsageError(f"cannot read {path!r}: no such file")
+    checks.check_input_path(path)
     try:
         if _is_parquet(path):
-            return pd.read_parquet(path)
-        return pd.read_csv(path)
+            table = pd.read_parquet(path)
+        else:
+            table = pd.read_csv(path)
     except ImportError as err:
         raise UsageError(f"reading Parquet needs pyarrow ({err}): pip install pyarrow") from None
     except Exception as err:  # a table that pandas cannot read
         raise UsageError(f"cannot read {path!r}: {err}") from None
+    return checks.strip_header(table)
 
 
 #: INPUT of this many bytes holds more tracks than one batch, as a rule: a pool will fit them.
@@ -236,14 +248,6 @@ def _large(path: str) -> bool:
         return os.path.getsize(path) >= _LARGE_INPUT
     except OSError:
         return False
-
-
-def _same_file(a: str, b: str) -> bool:
-    import os
-
-    return os.path.realpath(a) == os.path.realpath(b) or (
-        os.path.exists(b) and os.path.exists(a) and os.path.samefile(a, b)
-    )
 
 
 class _Progress:
@@ -329,16 +333,18 @@ def _prepare(args, table, columns, manifold) -> _Prepared:
 
     A track is refused, with the first reason that applies, for: too few points; a time
     that is missing; a time that cannot be read; coordinates that cannot be converted (its
-    rows sorted by time); all its points at one time.  The messages name the row within
-    the track, as the conversions of one track name it.
+    rows sorted by time); all its points at one time.  The messages name the row of
+    INPUT (:class:`~casteljau.cli_checks.RowNames`).
     """
     from .convert import longitude_conventions, to_float_times
     from .many.tracks import TableTracks
 
     pd = _pandas()
     split = TableTracks(table, args.id, args.time, args.time_unit)
+    rows = checks.RowNames(args.input)
     counts = np.diff(split.starts)
     refused: dict[int, str] = {}
+    in_track: set[int] = set()  # the messages that name a row within the track
     for k in np.flatnonzero(counts < 2):
         refused[int(k)] = f"too few points ({counts[k]}; need at least 2)"
     for k in np.flatnonzero(split.bad):
@@ -348,15 +354,26 @@ def _prepare(args, table, columns, manifold) -> _Prepared:
         missing = pd.isna(raw)
         if np.any(missing):
             refused[int(k)] = f"row {int(np.argmax(missing))}: time is missing"
+            in_track.add(int(k))
             continue
         try:
             to_float_times(raw, args.time_unit)
         except ValueError as err:
             refused[int(k)] = str(err)
-    values = table[columns].to_numpy(dtype=float, na_value=np.nan)[split.order]
+            in_track.add(int(k))
+    values, reason = checks.numeric_columns(table, columns, rows)
+    if args.lonlat:
+        checks.lonlat_problems(values, reason, columns, rows)
+    for k, message in checks.first_problem_per_track(reason, split.order, split.starts).items():
+        refused.setdefault(k, message)
+    values = values[split.order]
     points, errors = _points(args, values, split.starts, manifold)
     for k, err in errors.items():
-        refused.setdefault(k, str(err))
+        if k not in refused:
+            refused[k] = str(err)
+            in_track.add(k)
+    for k in in_track:  # name the row of INPUT, not the row within the track
+        refused[k] = checks.file_rows(refused[k], split.order[split.rows(k)], rows)
     if split.key is not None and len(values):  # sorted: one time iff the first is the last
         one_time = split.key[split.starts[:-1]] == split.key[np.maximum(split.starts[1:] - 1, 0)]
         for k in np.flatnonzero(one_time & (counts >= 2)):
@@ -433,8 +450,18 @@ def _resample_times(args, curves):
         times = np.linspace(lo, hi, size, axis=1).ravel()  # per curve as np.linspace(lo, hi)
         return times, np.repeat(np.arange(n), size)
     axis = curves[0].time_axis
-    step = args.every_float if axis.origin is None else args.every_ns / axis.nanoseconds
-    counts = np.floor((hi - lo) / step * (1 + 1e-12)).astype(np.int64) + 1
+    step = args.every_float if axis.origin is None else args.every_ns
+    if step is None:  # a column that mixes numbers and dates (else _check_resampling says)
+        kind = "numbers" if axis.origin is None else "date/times"
+        raise UsageError(f"--every {args.every!r} does not fit times that are {kind}")
+    step = step if axis.origin is None else step / axis.nanoseconds
+    with np.errstate(over="ignore", invalid="ignore"):
+        estimate = np.floor((hi - lo) / step * (1 + 1e-12)) + 1
+    if not np.sum(estimate) <= checks.MAX_OUTPUT_ROWS:
+        raise UsageError(
+            f"--every {args.every} would resample to more than {checks.MAX_OUTPUT_ROWS:,} rows"
+        )
+    counts = estimate.astype(np.int64)
     owner = np.repeat(np.arange(n), counts)
     index = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
     return np.minimum(lo[owner] + step * index, hi[owner]), owner
@@ -492,7 +519,13 @@ def _resampled(args, curves, conventions, columns):
         origins = np.array([c.time_axis.origin for c in curves], dtype="datetime64[ns]")
         steps = np.round(times * axis.nanoseconds).astype(np.int64)  # TimeAxis.to_datetime
         stamps = origins[owner] + steps.astype("timedelta64[ns]")
-        out[args.time] = np.datetime_as_string(stamps, unit="s")
+        # to the finest unit of the input's times and of --every (at least seconds)
+        unit = getattr(args, "time_resolution", "s")
+        size = checks.unit_ns(unit)
+        if size > 1:
+            ns = stamps.astype(np.int64)
+            stamps = ((ns + size // 2) // size * size).astype("datetime64[ns]")
+        out[args.time] = np.datetime_as_string(stamps, unit=unit)
     else:
         out[args.time] = times
     if args.lonlat:
@@ -626,14 +659,15 @@ class _Output:
             for k in order:
                 frame, start, end = self.where[k]
                 pieces.extend(self.lines[frame][start:end])
-            text = "".join(pieces).encode()
+            text = checks.compress("".join(pieces).encode(), checks.compression(args.out))
             write_atomically(args.out, lambda f: f.write(text))
             return len(pieces) - 1
         else:
             frames = [self.frames[f].iloc[a:b] for f, a, b in map(self.where.get, order)]
         table = pd.concat(frames, ignore_index=True)
-        if self.csv:
-            write_atomically(args.out, lambda f: table.to_csv(f, index=False))
+        if self.csv:  # compressed as the suffix says (.gz, .bz2, .xz), as pandas reads it
+            text = checks.compress(table.to_csv(index=False).encode(), checks.compression(args.out))
+            write_atomically(args.out, lambda f: f.write(text))
         else:
             write_atomically(args.out, lambda f: table.to_parquet(f, index=False))
         return len(table)
@@ -698,21 +732,76 @@ def _fit_all(args, manifold, tracks):
                 yield row["track_id"], _Refused(row["error"])
 
 
+def _check_resampling(args, prepared) -> None:
+    """--every fits the time column (a duration for date/times, a number for numbers),
+    and OUTPUT would not hold more than ``MAX_OUTPUT_ROWS`` rows."""
+    from .convert import _unit
+
+    split = prepared.split
+    kind = None if split.times is None else split.times.dtype.kind
+    dated = kind in ("M", "m")
+    args.time_resolution = "s"
+    if kind == "M" and len(split.times):
+        stamps = split.times[~np.isnat(split.times)].astype(np.int64)
+        args.time_resolution = checks.time_resolution(stamps)
+    if args.every is not None and kind is not None:
+        if dated and args.every_float is not None:
+            raise UsageError(
+                f"--every {args.every!r} has no unit, but the times in {args.time!r} are "
+                "date/times: give a duration such as 1h, 30min, 10s or 500ms"
+            )
+        if not dated and args.every_float is None:
+            raise UsageError(
+                f"--every {args.every!r} is a duration, but the times in {args.time!r} are "
+                "numbers: give a step in their unit, a number such as --every 1"
+            )
+        if kind == "M":
+            args.time_resolution = checks.finer(
+                args.time_resolution, checks.time_resolution([args.every_ns])
+            )
+    wanted = [k for k in range(len(split)) if k not in prepared.refused]
+    if not wanted:
+        return
+    if args.every is None:
+        total = len(wanted) * (101 if args.samples is None else args.samples)
+        option = f"--samples {args.samples}"
+    elif split.key is None:
+        return  # numbers and dates mixed: these tracks are refused one by one
+    else:
+        first = split.starts[np.asarray(wanted)]
+        last = split.starts[np.asarray(wanted) + 1] - 1
+        span = split.key[last] - split.key[first]
+        step = args.every_ns / _unit(args.time_unit)[1] if dated else args.every_float
+        with np.errstate(over="ignore", invalid="ignore"):
+            total = float(np.sum(np.floor(span / step) + 1))
+        option = f"--every {args.every}"
+    if not total <= checks.MAX_OUTPUT_ROWS:
+        raise UsageError(
+            f"{option} would resample the {len(wanted)} track(s) to {total:,.0f} rows, more "
+            f"than {checks.MAX_OUTPUT_ROWS:,}: choose a longer step or fewer samples"
+        )
+
+
 def _fit(args: argparse.Namespace) -> int:
     from .manifolds import Euclidean, Rotations, Sphere
 
     try:
-        return _fit_tables(args, Euclidean, Rotations, Sphere)
+        with checks.Interrupts():
+            return _fit_tables(args, Euclidean, Rotations, Sphere)
     except UsageError as err:
         print(f"casteljau fit: error: {err}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, checks.Terminated) as err:
+        checks.stop_processes()
+        what = "interrupted (Ctrl-C)" if isinstance(err, KeyboardInterrupt) else "terminated"
+        kept = f"; the fits done are in --results {args.results!r}" if args.results else ""
+        written = "was written" if getattr(args, "written", False) else "was not written"
+        print(f"casteljau fit: {what}: OUTPUT {args.out!r} {written}{kept}", file=sys.stderr)
+        return 130 if isinstance(err, KeyboardInterrupt) else 143
 
 
 def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
-    for option in ("out", "plot", "curves", "results"):
-        target = getattr(args, option)
-        if target is not None and _same_file(args.input, target):
-            raise UsageError(f"--{option} {target!r} is the INPUT file; refusing to overwrite it")
+    checks.check_outputs(args)
     if args.samples is not None and args.samples < 2:
         raise UsageError(f"--samples must be at least 2, got {args.samples}")
     if args.degree < 2:
@@ -746,6 +835,8 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
             matplotlib.use("Agg")
         except ImportError:
             raise UsageError("--plot needs matplotlib: pip install 'casteljau[plot]'") from None
+    if args.scheduler is not None:
+        checks.check_scheduler(args.scheduler)
     if args.scheduler is None and args.workers != 1 and _large(args.input):
         from .many.executors import start_server
 
@@ -794,12 +885,16 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
             f"INPUT has no column {missing[0]!r}; its columns are "
             + ", ".join(map(str, table.columns))
         )
+    if args.id:
+        checks.check_ids(table, args.id, checks.RowNames(args.input))
     prepared = _prepare(args, table, columns, manifold)
     split = prepared.split
+    _check_resampling(args, prepared)
     progress = _Progress(len(split))
     skipped = 0
     outcomes, labels, tracks = {}, {}, []
     output = _Output(args, columns, prepared)
+    row_names, file_times = checks.RowNames(args.input), table[args.time].to_numpy()
     try:
         for k in range(len(split)):
             if k in prepared.refused:
@@ -816,7 +911,9 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
             k = labels[label]
             outcomes[k] = outcome
             if isinstance(outcome, _Refused):
-                progress.write(f"casteljau fit: skipped {prepared.name(k)}: {outcome.reason}")
+                track_rows = split.order[split.rows(k)]
+                reason = checks.file_rows(str(outcome.reason), track_rows, row_names, file_times)
+                progress.write(f"casteljau fit: skipped {prepared.name(k)}: {reason}")
             else:
                 output.add(k, outcome if isinstance(outcome, BezierCurve) else outcome.curve)
             progress.step(isinstance(outcome, _Refused))
@@ -827,6 +924,7 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
     results = {prepared.label(k): outcomes[k] for k in fitted}
     try:
         rows = output.write(fitted)
+        args.written = True
     except ImportError as err:
         raise UsageError(f"writing Parquet needs pyarrow ({err}): pip install pyarrow") from None
     except OSError as err:
@@ -886,6 +984,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="casteljau",
         description="Fit smooth composite Bézier curves to data on Riemannian manifolds.",
     )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"casteljau {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, func, text in [
         ("demo", _demo, "fit the paper's S² example and compare with the paper"),

@@ -13,13 +13,15 @@ from .lam_search import check_lam_choice, select_lam
 from .manifolds.base import Manifold
 from .manifolds.rotations import Rotations
 from .objective import FittingProblem
-from .result import FitResult, solve
+from .result import FitResult, SavedResult, solve
 from .starts import start_point
 from .validation import (
     check_callback,
     check_keywords,
+    check_manifold,
     convert_rotation,
     is_rotation,
+    refuse_complex,
     solver_option_names,
 )
 
@@ -86,8 +88,9 @@ def fit(
         every segment (:mod:`casteljau.discretisation`), exact on ℝⁿ at any spacing.
     init : BezierCurve, FitResult, array, "tangent" or "blended", optional
         Start: a C¹ curve with the problem's knots and degree, a previous result
-        (warm start), free control points, ``"tangent"``: the free points of the
-        tangent-space curve (:func:`casteljau.baselines.tangent_space_fit`), or
+        (warm start; also one read back by :func:`casteljau.load`), free control
+        points, ``"tangent"``: the free points of the tangent-space curve
+        (:func:`casteljau.baselines.tangent_space_fit`), or
         ``"blended"``: those of the blended cubic spline of Gousenbourger, Massart &
         Absil (:func:`casteljau.blended.blended_fit`; needs the knots at the data
         times and every data point off the others' cut locus); default
@@ -119,6 +122,9 @@ def fit(
     """
     check_keywords(solver_options, fit, solver_option_names(), hints={"method": "solver"})
     check_callback(solver_options.get("callback"))
+    manifold = check_manifold(manifold)
+    refuse_complex(data, "data")
+    refuse_complex(t, "t")
     data = _rotation_data(manifold, data)
     data, t, time_axis = prepare_inputs(manifold, data, t, time_unit, scalar_first=scalar_first)
     if knots is not None:
@@ -138,6 +144,8 @@ def fit(
         segments=segments,
         panels=panels,
     )
+    if isinstance(init, SavedResult):  # a result read back by casteljau.load: its curve
+        init = init.curve
     # an automatic λ picks its own start (the curve through the data), not one at λ = 1
     x0 = None if choice is not None and init is None else start_point(problem, init)
     if choice is not None:

@@ -36,6 +36,7 @@ from . import manifolds as _manifolds
 from .convert import TimeAxis
 from .curve import BezierCurve
 from .manifolds.base import Manifold
+from .result import SavedResult
 
 __all__ = ["FORMAT_VERSION", "load", "manifold_from_spec", "manifold_spec", "save"]
 
@@ -179,6 +180,11 @@ def _summary(result: Any) -> dict | None:
     """The result summary of a FitResult (``None`` for a bare curve)."""
     if isinstance(result, BezierCurve):
         return None
+    if isinstance(result, SavedResult):
+        return {
+            key: (_float(value) if key in _SUMMARY_FLOATS else value)
+            for key, value in result.summary.items()
+        }
     problem = getattr(result, "problem", None)
     solver = getattr(result, "solver", None)
     summary = {
@@ -271,6 +277,11 @@ def write_atomically(path: str | Path, write) -> None:
     """
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        what = "is not a folder" if directory.exists() else "does not exist"
+        raise FileNotFoundError(
+            f"cannot write {str(path)!r}: the folder {str(directory)!r} {what} (create it first)"
+        )
     handle, temporary = tempfile.mkstemp(dir=directory, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(handle, "wb") as f:
@@ -295,8 +306,8 @@ def _read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
     suffix = path.suffix.lower()
     if suffix == ".json":
         try:
-            doc = json.loads(path.read_bytes().decode())
-        except (UnicodeDecodeError, json.JSONDecodeError) as err:
+            doc = _json(path.read_bytes().decode())
+        except UnicodeDecodeError as err:
             raise FileFormatError(f"not valid JSON ({err})") from None
         return doc, {}
     if suffix == ".npz":
@@ -308,11 +319,34 @@ def _read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
         if "meta" not in arrays:
             raise FileFormatError("no 'meta' record: not a casteljau file")
         try:
-            doc = json.loads(str(arrays.pop("meta")))
-        except json.JSONDecodeError as err:
+            doc = _json(str(arrays.pop("meta")))
+        except FileFormatError as err:
             raise FileFormatError(f"corrupt 'meta' record ({err})") from None
         return doc, arrays
     raise ValueError(f"cannot tell the format of {str(path)!r}: use a .npz or .json file name")
+
+
+def _unique_pairs(pairs: list[tuple[str, Any]]) -> dict:
+    """A JSON object, refusing a key given twice (``json`` would keep only the last)."""
+    out: dict = {}
+    for key, value in pairs:
+        if key in out:
+            raise FileFormatError(f"the key {key!r} appears twice in one JSON object")
+        out[key] = value
+    return out
+
+
+def _json(text: str) -> Any:
+    """``json.loads`` with the errors a corrupt or hostile file can raise as
+    :class:`FileFormatError`: invalid JSON, duplicate keys, nesting too deep to parse."""
+    try:
+        return json.loads(text, object_pairs_hook=_unique_pairs)
+    except json.JSONDecodeError as err:
+        raise FileFormatError(f"not valid JSON ({err})") from None
+    except RecursionError:
+        raise FileFormatError(
+            "JSON nested too deeply to read (a casteljau file nests a few levels)"
+        ) from None
 
 
 def _curve(meta: Any, control: Any) -> tuple[BezierCurve, dict | None]:
@@ -343,15 +377,20 @@ def _curve(meta: Any, control: Any) -> tuple[BezierCurve, dict | None]:
 def load(path: str | os.PathLike, summary: bool = False) -> Any:
     """Read what :func:`save` wrote.
 
-    Returns the :class:`~casteljau.BezierCurve` (with ``time_axis`` set when it was
-    fitted to dates/times, so that it can be evaluated at them), or, for a file saved
-    from a mapping, a dict ``{name: curve}``.  With ``summary=True`` each curve comes
-    as a pair ``(curve, summary)``, the summary a dict (``lam``, ``degree``,
-    ``cost``, ``acceleration``, ``data_term``, ``reason``, ``converged``,
-    ``iterations``, ...) or ``None`` for a saved bare curve.
+    Returns, for a saved fit result, a :class:`~casteljau.result.SavedResult`: its
+    ``curve``, ``lam``, ``cost`` (and ``acceleration``, ``data_term``,
+    ``gradient_norm``, ``iterations``, ``converged``, ``reason``) and ``options``
+    (``degree``, ``samples``, ``solver``, ...); it also evaluates and reads like its
+    curve (``loaded(t)``, ``loaded.knots``), as ``load`` returned the bare curve before.
+    For a saved bare curve, the :class:`~casteljau.BezierCurve` (with ``time_axis``
+    set when it was fitted to dates/times, so that it can be evaluated at them).  For a
+    file saved from a mapping, a dict ``{name: either}``; a file naming two curves
+    alike is refused.  With ``summary=True`` (the older interface) each curve comes as
+    a pair ``(curve, summary)``, the summary a dict or ``None`` for a saved bare curve.
 
-    A file that is not a casteljau file, is corrupt, comes from a newer format version
-    or names an unknown manifold raises ``ValueError`` saying so.
+    A file that is not a casteljau file, is corrupt (also: a JSON key twice, nesting
+    too deep to parse), comes from a newer format version or names an unknown manifold
+    raises ``ValueError`` naming the file and saying so.
     """
     path = Path(path)
     try:
@@ -391,11 +430,24 @@ def load(path: str | os.PathLike, summary: bool = False) -> Any:
     except (KeyError, TypeError, AttributeError) as err:
         kind = type(err).__name__
         raise FileFormatError(f"{str(path)!r}: corrupt file ({kind}: {err})") from None
-    out = curves if summary else [c for c, _ in curves]
+    if summary:
+        out = curves
+    else:  # a saved result comes back as one (a bare curve as the curve)
+        out = [c if s is None else SavedResult.from_summary(c, s) for c, s in curves]
     if keys is None:
         if len(out) != 1:
             raise FileFormatError(f"{str(path)!r}: {len(out)} curves but no names")
         return out[0]
     if not isinstance(keys, list) or len(keys) != len(out):
         raise FileFormatError(f"{str(path)!r}: corrupt file (names do not match the curves)")
+    seen: set = set()
+    for key in keys:
+        if not isinstance(key, (str, int)) or isinstance(key, bool):
+            raise FileFormatError(f"{str(path)!r}: corrupt file (curve name {key!r})")
+        if key in seen:
+            raise FileFormatError(
+                f"{str(path)!r}: two curves under the same key {key!r}; a file holds one "
+                "curve per key (refusing to drop one)"
+            )
+        seen.add(key)
     return dict(zip(keys, out, strict=True))

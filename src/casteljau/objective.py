@@ -111,7 +111,10 @@ class FittingProblem:
         Increasing data times; default ``0, 1, …, m-1``.  Equal times are allowed
         except for interpolation (see below).
     lam : float
-        Data weight λ ≥ 0; ``numpy.inf`` means interpolation.
+        Data weight λ ≥ 0; ``numpy.inf`` means interpolation.  A finite λ whose data
+        weight ``λ·max(weights)`` exceeds the acceleration's largest weight by more than
+        1/ε (:data:`LAM_RATIO_LIMIT`; the weights scale as time⁻³) raises ``ValueError``:
+        the acceleration would be lost to rounding (use ``numpy.inf`` to interpolate).
     degree : int
         Degree ``K ≥ 2`` of every Bézier segment.
     samples : int, optional
@@ -253,6 +256,8 @@ class FittingProblem:
                 "acceleration's weights (∝ length⁻³) overflow or vanish in floating point; "
                 "express the times in another unit"
             )
+        if not interpolation:
+            _check_lam_representable(lam, weights, weight)
         self._sites  # noqa: B018 - located now, so that a bad problem fails here
 
     # -- where the curve is evaluated ------------------------------------------------
@@ -638,13 +643,20 @@ class FittingProblem:
         from one that can still decrease.
         """
         f = max(float(cost), 0.0)
-        delta = 4.0 * np.finfo(float).eps * self._point_scale
+        delta = self._rounding_delta()
         omega = self.rule.weight
         noise = 2.0 * delta * np.sqrt(f * float(np.max(omega))) + delta**2 * float(np.sum(omega))
         if not self.interpolation and self.lam > 0:
             noise += delta * np.sqrt(2.0 * self.lam * f * float(np.max(self.weights)))
             noise += 0.5 * self.lam * float(np.sum(self.weights)) * delta**2
         return float(noise)
+
+    def _rounding_delta(self) -> float:
+        r"""The rounding :math:`\delta = 4\varepsilon s` of a point (:meth:`cost_noise`),
+        ``s`` the data's :meth:`~casteljau.manifolds.Manifold.rounding_scale`: relative to
+        the data on ℝⁿ (data scaled by 1e-15 have floors scaled by 1e-15, and the fit is
+        the scaled fit), in the manifold's own distance elsewhere."""
+        return 4.0 * np.finfo(float).eps * self._point_scale
 
     def decrement_floor(self) -> float:
         r"""Rounding floor of the Newton decrement :math:`\tfrac12\langle g, Pg\rangle`.
@@ -658,7 +670,7 @@ class FittingProblem:
         \tfrac\lambda2\sum_i w_i)`.  Below it the gradient is rounding noise.  Short
         segments have large weights, and so a higher floor.
         """
-        delta = 4.0 * np.finfo(float).eps * self._point_scale
+        delta = self._rounding_delta()
         floor = float(np.sum(self.rule.weight))
         if not self.interpolation:
             floor += 0.5 * self.lam * float(np.sum(self.weights))
@@ -760,6 +772,29 @@ class FittingProblem:
             f"FittingProblem({self.base!r}, m={len(self.t)}, lam={self.lam}, degree={self.degree}, "
             f"segments={self.layout.n_segments}, "
             + (f"samples={self.samples})" if self.samples else f"panels={self.panels})")
+        )
+
+
+#: Largest ratio λ·max(w) / max(ω) (data weight over the acceleration's largest weight)
+#: a finite λ may have: beyond 1/ε the data term outweighs the acceleration by more than
+#: floating point resolves, the acceleration is rounding noise in the cost and gradient,
+#: and the fit is interpolation up to rounding.
+LAM_RATIO_LIMIT = 1.0 / float(np.finfo(float).eps)
+
+
+def _check_lam_representable(lam: float, weights: Array, omega: Array) -> None:
+    """``ValueError`` naming ``lam`` when λ is beyond :data:`LAM_RATIO_LIMIT`."""
+    scale = float(np.max(omega))
+    with np.errstate(over="ignore"):
+        ratio = lam * float(np.max(weights)) / scale
+    if ratio > LAM_RATIO_LIMIT:
+        bound = LAM_RATIO_LIMIT * scale / float(np.max(weights))
+        raise ValueError(
+            f"lam = {lam:g} is too large to represent: the data term would outweigh the "
+            f"acceleration by {ratio:.2g}, beyond 1/ε ≈ {LAM_RATIO_LIMIT:.2g}, where the "
+            "acceleration is lost to rounding and the fit is interpolation up to rounding; "
+            f"use lam at most {bound:.3g} (with these units of time; λ scales as time⁻³), "
+            "or lam=numpy.inf (casteljau.interpolate) to interpolate"
         )
 
 

@@ -92,3 +92,73 @@ def solve(
         solver=result,
         lam=problem.lam,
     )
+
+
+@dataclass
+class SavedResult:
+    """A fit result read back by :func:`casteljau.load` (from a saved :class:`FitResult`).
+
+    It holds what the file records: the curve, λ, the cost and its parts, the solver's
+    outcome and the fit's options; the problem and the solver's history are not saved.
+    For backward compatibility (``load`` returned the bare curve before) it behaves as
+    its curve where a curve is asked for: calling it evaluates the curve, and the
+    curve's attributes (``knots``, ``control_points``, ``manifold``, ``derivative``,
+    ``time_axis``, ...) are read through.
+
+    Attributes
+    ----------
+    curve : BezierCurve
+        The fitted curve.
+    lam : float or None
+        The λ of the fit (``numpy.inf`` for interpolation).
+    cost, acceleration, data_term, gradient_norm : float or None
+        As in :class:`FitResult`.
+    iterations : int or None
+    converged : bool or None
+    reason : str or None
+    options : dict
+        The fit's options: ``degree``, ``samples``, ``solver``, ``interpolation``,
+        ``data_points``.
+    summary : dict
+        Everything the file's summary holds (what ``load(..., summary=True)`` returns).
+    """
+
+    curve: BezierCurve
+    lam: float | None
+    cost: float | None
+    acceleration: float | None = None
+    data_term: float | None = None
+    gradient_norm: float | None = None
+    iterations: int | None = None
+    converged: bool | None = None
+    reason: str | None = None
+    options: dict[str, Any] = field(default_factory=dict)
+    summary: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    OPTION_NAMES = ("degree", "samples", "solver", "interpolation", "data_points")
+
+    @classmethod
+    def from_summary(cls, curve: BezierCurve, summary: dict[str, Any]) -> SavedResult:
+        get = summary.get
+        return cls(
+            curve=curve,
+            lam=get("lam"),
+            cost=get("cost"),
+            acceleration=get("acceleration"),
+            data_term=get("data_term"),
+            gradient_norm=get("gradient_norm"),
+            iterations=get("iterations"),
+            converged=get("converged"),
+            reason=get("reason"),
+            options={name: get(name) for name in cls.OPTION_NAMES if name in summary},
+            summary=dict(summary),
+        )
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.curve(*args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        # only for names the result lacks; never for the fields (nor while unpickling)
+        if name.startswith("__") or name == "curve":
+            raise AttributeError(name)
+        return getattr(self.curve, name)

@@ -38,6 +38,7 @@ __all__ = [
     "check_lam",
     "check_manifold",
     "check_on_manifold",
+    "check_representable",
     "check_sample_step",
     "check_samples",
     "check_times",
@@ -45,6 +46,7 @@ __all__ = [
     "convert_rotation",
     "frozen",
     "is_rotation",
+    "refuse_complex",
     "solver_option_names",
     "validate_knots",
 ]
@@ -220,17 +222,50 @@ def solver_option_names() -> frozenset[str]:
 
 
 def check_manifold(manifold: Any, name: str = "manifold") -> Manifold:
-    """A casteljau manifold instance, or ``TypeError`` (also for a class given by mistake)."""
+    """A casteljau manifold instance, or ``TypeError`` (also for a class or a name given
+    by mistake), saying to pass an instance such as ``Sphere(2)``."""
     from .manifolds.base import Manifold
 
     if isinstance(manifold, type) and issubclass(manifold, Manifold):
         raise TypeError(
             f"{name} must be a manifold instance, got the class {manifold.__name__} "
-            f"(e.g. {manifold.__name__}(2))"
+            f"(pass an instance, e.g. {manifold.__name__}(2))"
         )
     if not isinstance(manifold, Manifold):
-        raise TypeError(f"{name} must be a casteljau Manifold, got {type(manifold).__name__}")
+        raise TypeError(
+            f"{name} must be a casteljau Manifold, got {_show(manifold)} "
+            f"({type(manifold).__name__}); pass an instance such as casteljau.Sphere(2)"
+        )
     return manifold
+
+
+def refuse_complex(value: Any, name: str) -> None:
+    """``TypeError`` naming ``name`` for complex numbers, *before* any conversion to float
+    (which would drop the imaginary parts with only a ``ComplexWarning``)."""
+    if isinstance(value, (str, bytes)):
+        return
+    try:
+        kind = value.dtype.kind if isinstance(value, np.ndarray) else np.asarray(value).dtype.kind
+    except (TypeError, ValueError):  # ragged or odd input: the later checks say what is wrong
+        return
+    complex_ = kind == "c"
+    if kind == "O" and isinstance(value, (list, tuple)):  # mixed objects: look at each
+        complex_ = any(
+            isinstance(item, (complex, np.complexfloating)) for item in _flat_items(value)
+        )
+    if complex_:
+        raise TypeError(
+            f"{name} must be real numbers, got complex values; pass the real part "
+            f"explicitly ({name}.real) if the imaginary parts are meant to be dropped"
+        )
+
+
+def _flat_items(value: Any, depth: int = 0):
+    for item in value:
+        if isinstance(item, (list, tuple)) and depth < 3:
+            yield from _flat_items(item, depth + 1)
+        else:
+            yield item
 
 
 def check_on_manifold(manifold: Manifold, points: ArrayLike, name: str) -> Array:
@@ -256,7 +291,33 @@ def check_data(manifold: Manifold, data: Any, name: str = "data") -> Array:
         )
     if len(data) < 2:
         raise ValueError(f"{name}: need at least 2 data points, got {len(data)}")
-    return check_on_manifold(manifold, data, name)
+    data = check_on_manifold(manifold, data, name)
+    check_representable(manifold, data, name)
+    return data
+
+
+def check_representable(manifold: Manifold, points: Array, name: str) -> None:
+    """``ValueError`` naming ``name`` when the distances between consecutive points overflow.
+
+    Finite coordinates can still be too far out for the manifold's arithmetic: on the
+    hyperboloid the Minkowski product of two points at ``1e150`` is ``1e300``, and its
+    square overflows; such data would only fail later, inside the fit, as "NaN or inf".
+    """
+    with np.errstate(all="ignore"):
+        try:
+            distance = np.asarray(manifold.dist(points[:-1], points[1:]), dtype=float)
+        except (ValueError, ArithmeticError):  # what the manifold refuses, later checks say
+            return
+    finite = np.isfinite(distance)
+    if np.all(finite):
+        return
+    i = int(np.argmin(finite))
+    size = float(np.max(np.abs(points[i : i + 2])))
+    raise ValueError(
+        f"{name}: points too far out to represent: the distance between {name}[{i}] and "
+        f"{name}[{i + 1}] (coordinates up to {size:.3g}) overflows floating point (products and "
+        "squares of their coordinates overflow); move the data nearer the origin or rescale them"
+    )
 
 
 def check_times(times: Any, name: str = "t", strict: bool = True) -> Array:

@@ -230,7 +230,7 @@ class Manifold(ABC):
 
     def rounding_scale(self, x: ArrayLike) -> float:
         """How far one rounding of the coordinates moves a point of the stack ``x``, at most,
-        in this manifold's distance and in units of the rounding ε (at least 1).
+        in this manifold's distance and in units of the rounding ε.
 
         The solvers' rounding floors start from it (:meth:`FittingProblem.cost_noise
         <casteljau.FittingProblem.cost_noise>`).  Default: the largest coordinate, right

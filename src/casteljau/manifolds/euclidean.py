@@ -35,6 +35,13 @@ class Euclidean(Manifold):
     def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
         return np.asarray(x, dtype=float) + v
 
+    def rounding_scale(self, x: ArrayLike) -> float:
+        """The data's largest coordinate, with no floor at 1: rounding on ℝⁿ is relative to
+        the coordinates themselves, so data scaled by 1e-15 have rounding floors scaled by
+        1e-15 (an absolute floor stopped such fits at the start, 7% off)."""
+        top = float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0))
+        return max(top, np.finfo(float).tiny)
+
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         return np.asarray(y, dtype=float) - x
 

@@ -277,6 +277,13 @@ def minimize(
         if verbose and (k % log_every == 0 or stop is not None):
             history.log(method)
 
+    if stop.converged and not (math.isfinite(f) and math.isfinite(gnorm)):
+        # no tolerance can vouch for a point whose cost or gradient overflowed
+        stop = Stop(
+            False,
+            f"not converged: the cost {f:.3g} or the gradient norm {gnorm:.3g} is not finite "
+            f"(was: {stop.reason})",
+        )
     elapsed = time.perf_counter() - start
     if verbose:
         print(
