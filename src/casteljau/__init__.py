@@ -38,6 +38,7 @@ from .manifolds import __all__ as _manifolds
 from .many import TrackError, fit_many
 from .objective import FittingProblem, acceleration
 from .paths import PathResult, fit_path
+from .result import SavedResult
 from .results_store import curve_from_row, load_curves, read_results
 from .solvers import SolverResult, minimize
 
@@ -49,6 +50,7 @@ __all__ = [
     "BezierCurve",
     "FitResult",
     "FittingProblem",
+    "SavedResult",
     "SolverResult",
     "acceleration",
     "curve_from_row",
