@@ -23,7 +23,23 @@ Columns of a row:
 ``iterations``, ``converged``, ``reason``  the solver's record
 ``samples``, ``data_points``  the paper's grid N (null: per segment), number of data
 ``error``, ``error_type``     for an error record: why, and the exception's type name
+``input_hash``                a digest of the track's input (times, data, weights and its
+                              own options), null in partitions of earlier versions
 ============================  ===========================================================
+
+A track may have rows in several partitions (an error record of a crash, then its fit
+on ``resume``; a track whose input changed, refitted on ``resume``): the last written
+is the track's, and :func:`read_results` returns only that one.
+
+What a resumed run counts as done, and skips: a track whose last row is a fit or an
+error record of its input (a ``ValueError`` for bad data, ...), if its ``input_hash``
+is that of the track's input now.  Error records of a failure of the run rather than
+of the track (:data:`RETRIED`: a worker process that died, a broken pool, a Dask
+worker lost or a task cancelled, an interruption, ``MemoryError``) are not done: those
+tracks are fitted again, since a new run may well fit them.  An error record of bad
+input stays done, since fitting the same input again would give the same error; a
+changed input is fitted again anyway.  A track whose input changed since its row was
+written is fitted again, with a warning (its new row supersedes the old).
 
 Floats are stored as float64, so :func:`curve_from_row` rebuilds a curve that evaluates
 bit-identically to the fitted one.  Each partition is written to a temporary file
@@ -31,12 +47,21 @@ bit-identically to the fitted one.  Each partition is written to a temporary fil
 a partition file is either complete or absent, and readers ignore the temporaries
 left by an interrupted run.  ``DIR/casteljau-results.json`` records the manifold and
 the options, so that a resumed run can check that it continues the same fit.
+
+A writer holds ``DIR/.casteljau-lock`` (``fcntl.flock``, released by the system when
+its process ends, so a lock is never left stale by a process that died), and a second
+``fit_many`` writing to the same directory at the same time is refused with an error
+naming the directory and the process that holds it.  A file in ``DIR`` named like a
+partition that is not one (other columns) is refused with an error naming it.
 """
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
 import os
+import socket
 import time
 import uuid
 from collections.abc import Iterable, Mapping
@@ -50,7 +75,30 @@ from .curve import BezierCurve
 from .io import manifold_from_spec, manifold_spec, write_atomically
 from .manifolds.base import Manifold
 
-__all__ = ["curve_from_row", "load_curves", "read_results", "written_ids"]
+__all__ = [
+    "RETRIED",
+    "curve_from_row",
+    "input_digest",
+    "load_curves",
+    "read_results",
+    "written_ids",
+]
+
+#: Error types of error records that a failure of the run wrote, not the track's input:
+#: ``resume`` fits those tracks again.
+RETRIED = frozenset(
+    {
+        "BrokenProcessPool",
+        "KilledWorker",
+        "CancelledError",
+        "CommClosedError",
+        "TimeoutError",
+        "KeyboardInterrupt",
+        "MemoryError",
+    }
+)
+#: Name of the lock file of a results directory being written.
+LOCK_NAME = ".casteljau-lock"
 
 #: Name of the file that records what a results directory holds.
 META_NAME = "casteljau-results.json"
@@ -97,7 +145,10 @@ _COLUMNS = (
     ("data_points", "int64"),
     ("error", "string"),
     ("error_type", "string"),
+    ("input_hash", "string"),
 )
+#: Columns that partitions written by earlier versions may lack (read as nulls).
+_ADDED = ("input_hash",)
 
 
 def _schema():
@@ -122,7 +173,37 @@ def _manifold_text(manifold: Manifold) -> tuple[str, str | None]:
     return repr(manifold), spec
 
 
-def result_row(track_id: Any, position: int, outcome: Any, manifold: Manifold) -> dict:
+def _feed(digest: Any, value: Any) -> None:
+    if value is None:
+        digest.update(b"none;")
+        return
+    try:
+        array = np.asarray(value)
+    except Exception:  # ragged or odd: its repr
+        array = None
+    if array is not None and array.dtype != object:
+        digest.update(f"{array.dtype.str}{array.shape};".encode())
+        digest.update(np.ascontiguousarray(array).tobytes())
+    elif array is not None and array.ndim > 0:
+        digest.update(f"object{array.shape};".encode())
+        digest.update("\x00".join(map(repr, array.ravel().tolist())).encode())
+    else:
+        digest.update(repr(value).encode())
+    digest.update(b";")
+
+
+def input_digest(t: Any, data: Any, weights: Any, own: Any = ()) -> str:
+    """A digest of a track's input: its times, data, weights and own options."""
+    digest = hashlib.blake2b(digest_size=16)
+    for part in (t, data, weights):
+        _feed(digest, part)
+    digest.update(repr(tuple(own)).encode())
+    return digest.hexdigest()
+
+
+def result_row(
+    track_id: Any, position: int, outcome: Any, manifold: Manifold, input_hash: str | None = None
+) -> dict:
     """One row (a dict of the columns in the module docstring) for a track's outcome.
 
     ``outcome`` is a :class:`~casteljau.FitResult` or a
@@ -131,7 +212,13 @@ def result_row(track_id: Any, position: int, outcome: Any, manifold: Manifold) -
     """
     name, spec = _manifold_text(manifold)
     row: dict[str, Any] = dict.fromkeys(name for name, _ in _COLUMNS)
-    row.update(track_id=str(track_id), position=int(position), manifold=name, manifold_spec=spec)
+    row.update(
+        track_id=str(track_id),
+        position=int(position),
+        manifold=name,
+        manifold_spec=spec,
+        input_hash=input_hash,
+    )
     curve = getattr(outcome, "curve", None)
     if not isinstance(curve, BezierCurve):
         row.update(
@@ -214,7 +301,10 @@ class ResultsWriter:
     Without ``resume`` the directory must be absent or empty (``ValueError`` naming
     ``out`` otherwise).  With ``resume`` an existing directory must hold results of
     the same manifold and options (``ValueError`` naming ``resume`` otherwise), and
-    :attr:`done` holds the ids (as strings) already written.
+    :attr:`done` maps the ids (as strings) of the tracks done to their ``input_hash``
+    (see the module docstring for what is done).  The directory is locked against
+    other writers until :meth:`close` (``RuntimeError`` naming it and the holder's pid
+    when another process holds it).
     """
 
     def __init__(
@@ -240,7 +330,16 @@ class ResultsWriter:
         }
         if self.directory.exists() and not self.directory.is_dir():
             raise ValueError(f"out={str(directory)!r} exists and is not a directory")
-        entries = list(self.directory.iterdir()) if self.directory.is_dir() else []
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self._lock = _Lock(self.directory)
+        try:
+            self._open(directory, meta, resume)
+        except BaseException:
+            self.close()
+            raise
+
+    def _open(self, directory: Any, meta: dict, resume: bool) -> None:
+        entries = [p for p in self.directory.iterdir() if p.name != LOCK_NAME]
         meta_path = self.directory / META_NAME
         if entries and not resume:
             raise ValueError(
@@ -262,10 +361,19 @@ class ResultsWriter:
                         "manifold and options, or choose a new directory"
                     )
         else:
-            self.directory.mkdir(parents=True, exist_ok=True)
             text = json.dumps(meta, indent=1, sort_keys=True).encode()
             write_atomically(meta_path, lambda f: f.write(text))
-        self.done: set[str] = written_ids(self.directory) if entries else set()
+        self.done: dict[str, str | None] = done_tracks(self.directory) if entries else {}
+
+    def close(self) -> None:
+        """Release the directory's lock (again: nothing)."""
+        lock, self._lock = getattr(self, "_lock", None), None
+        if lock is not None:
+            lock.release()
+
+    def __del__(self):
+        with contextlib.suppress(Exception):
+            self.close()
 
     def write(self, rows: Iterable[dict]) -> Path | None:
         """Write ``rows`` (from :func:`result_row`) as one new partition; returns its path."""
@@ -277,8 +385,96 @@ class ResultsWriter:
         path = self.directory / f"{_PREFIX}{self.run}-{self.count:06d}{_SUFFIX}"
         write_atomically(path, lambda f: pq.write_table(table, f))
         self.count += 1
-        self.done.update(row["track_id"] for row in rows)
+        self.done.update((row["track_id"], row.get("input_hash")) for row in rows)
         return path
+
+
+class _Lock:
+    """An exclusive lock on a results directory: ``flock`` on ``DIR/.casteljau-lock``
+    (released by the system when the process ends), which holds the holder's pid and
+    host for the message of a second writer.  Where there is no ``fcntl`` (Windows),
+    the file is created with ``O_EXCL`` and a lock of a process that no longer runs
+    is taken over."""
+
+    def __init__(self, directory: Path):
+        self.path = directory / LOCK_NAME
+        self.directory = directory
+        self.fd: int | None = None
+        try:
+            import fcntl
+        except ImportError:
+            fcntl = None
+        for _ in range(100):  # the file may be replaced between open and lock: again
+            if fcntl is None:
+                if self._exclusive():
+                    return
+                continue
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                holder = os.read(fd, 200).decode(errors="replace")
+                os.close(fd)
+                self._refuse(holder)
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:  # released and removed by its holder meanwhile
+                same = False
+            if same:
+                self.fd = fd
+                os.ftruncate(fd, 0)
+                os.write(fd, self._holder().encode())
+                return
+            os.close(fd)
+        raise RuntimeError(f"cannot lock the results directory {str(directory)!r}")
+
+    @staticmethod
+    def _holder() -> str:
+        return f"{os.getpid()} {socket.gethostname()}"
+
+    def _refuse(self, holder: str) -> None:
+        pid, _, host = holder.strip().partition(" ")
+        raise RuntimeError(
+            f"out={str(self.directory)!r} is being written by another fit_many run (pid "
+            f"{pid or '?'}{' on ' + host if host else ''}; lock file {self.path}): wait "
+            "for it to finish, or write to another directory"
+        )
+
+    def _exclusive(self) -> bool:
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            try:
+                holder = self.path.read_text()
+            except FileNotFoundError:
+                return False
+            pid, _, host = holder.strip().partition(" ")
+            if host == socket.gethostname() and pid.isdigit() and not _alive(int(pid)):
+                with contextlib.suppress(FileNotFoundError):
+                    self.path.unlink()  # stale: its process died
+                return False
+            self._refuse(holder)
+        os.write(fd, self._holder().encode())
+        self.fd = fd
+        return True
+
+    def release(self) -> None:
+        if self.fd is None:
+            return
+        with contextlib.suppress(OSError):
+            self.path.unlink()
+        os.close(self.fd)
+        self.fd = None
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. another user's process
+        return True
+    return True
 
 
 def _read_meta(directory: Path) -> dict:
@@ -300,11 +496,41 @@ def _read_meta(directory: Path) -> dict:
 
 
 def _read_table(path: Path, columns: list[str] | None = None):
-    _, pq = _pyarrow()
+    """The columns of one partition, in the order of the schema (or of ``columns``);
+    those of :data:`_ADDED` that an earlier version did not write are nulls.  A file
+    that is no partition of fit_many (other columns or types): ``ValueError`` naming it."""
+    pa, pq = _pyarrow()
+    expected = _schema()
     try:
-        return pq.read_table(path, columns=columns)
+        schema = pq.read_schema(path)
     except Exception as err:  # pyarrow raises its own error types for a bad file
         raise ValueError(f"cannot read the results partition {path}: {err}") from None
+    names = set(schema.names)
+    missing = [f.name for f in expected if f.name not in names and f.name not in _ADDED]
+    wrong = [
+        f"{f.name} is {schema.field(f.name).type}, not {f.type}"
+        for f in expected
+        if f.name in names and not schema.field(f.name).type.equals(f.type)
+    ]
+    if missing or wrong:
+        if wrong:
+            what = "; ".join(wrong)
+        else:
+            more = f", ... ({len(missing)} of {len(expected)})" if len(missing) > 3 else ""
+            what = f"it has no column {', '.join(missing[:3])}{more}"
+        raise ValueError(
+            f"{path} is not a fit_many results partition ({what}): move it out of the "
+            "results directory"
+        )
+    wanted = [f.name for f in expected] if columns is None else list(columns)
+    try:
+        table = pq.read_table(path, columns=[c for c in wanted if c in names])
+    except Exception as err:
+        raise ValueError(f"cannot read the results partition {path}: {err}") from None
+    for name in wanted:
+        if name not in names:
+            table = table.append_column(expected.field(name), pa.nulls(len(table), pa.string()))
+    return table.select(wanted)
 
 
 def written_ids(directory: str | os.PathLike) -> set[str]:
@@ -313,6 +539,18 @@ def written_ids(directory: str | os.PathLike) -> set[str]:
     for path in _partitions(Path(directory)):
         ids.update(_read_table(path, ["track_id"]).column("track_id").to_pylist())
     return ids
+
+
+def done_tracks(directory: str | os.PathLike) -> dict[str, str | None]:
+    """``{track_id: input_hash}`` of the tracks that a resumed run skips: whose last row
+    is a fit or an error record of the track, not one of :data:`RETRIED`."""
+    last: dict[str, tuple[bool, str | None]] = {}
+    for path in _partitions(Path(directory)):  # in the order they were written
+        table = _read_table(path, ["track_id", "ok", "error_type", "input_hash"])
+        columns = [table.column(name).to_pylist() for name in table.column_names]
+        for track_id, ok, error_type, digest in zip(*columns, strict=True):
+            last[track_id] = (bool(ok) or error_type not in RETRIED, digest)
+    return {track_id: digest for track_id, (done, digest) in last.items() if done}
 
 
 def _check_directory(directory: str | os.PathLike) -> Path:
@@ -326,13 +564,16 @@ def read_results(directory: str | os.PathLike, columns: list[str] | None = None)
     """All rows of the results in ``directory`` as a pandas DataFrame, in input order.
 
     One row per track (columns in the module docstring; list columns hold numpy
-    arrays), sorted by ``position``, with a fresh ``RangeIndex``.  ``columns`` reads
-    only those (``position`` is always read, for the order).  Temporary files of an
+    arrays), sorted by ``position``, with a fresh ``RangeIndex``: of a track written
+    more than once (refitted on ``resume``), the last row.  ``columns`` reads only
+    those (``position`` and ``track_id`` are always read).  Temporary files of an
     interrupted run are ignored.
     """
     pa, _ = _pyarrow()
     path = _check_directory(directory)
-    wanted = None if columns is None else list(dict.fromkeys([*columns, "position"]))
+    wanted = None
+    if columns is not None:
+        wanted = list(dict.fromkeys([*columns, "position", "track_id"]))
     tables = [_read_table(p, wanted) for p in _partitions(path)]
     if tables:
         table = pa.concat_tables(tables)
@@ -347,6 +588,7 @@ def read_results(directory: str | os.PathLike, columns: list[str] | None = None)
     # iteration counts into floats
     nullable = {pa.int64(): pd.Int64Dtype(), pa.bool_(): pd.BooleanDtype()}
     frame = table.to_pandas(types_mapper=nullable.get)
+    frame = frame.drop_duplicates("track_id", keep="last")  # the partitions in written order
     frame = frame.sort_values("position", kind="stable").reset_index(drop=True)
     if columns is not None:
         frame = frame[list(columns)]

@@ -196,7 +196,15 @@ def fit_many(
     resume : bool
         Continue the results in ``out``: tracks whose id (as a string) is there are
         skipped (``None`` in the list; not yielded by the iterator).  The manifold and
-        options must be those of the first run.
+        options must be those of the first run.  Not skipped, but fitted again: a track
+        whose input (times, data, weights, own options) changed since its row was written
+        (with a ``RuntimeWarning``; the new row supersedes the old), and a track whose
+        error record says that the run failed, not the track (a worker process died, a
+        pool broke, a Dask task was lost, ``MemoryError``:
+        :data:`casteljau.results_store.RETRIED`).  An error record of bad input stays
+        done: the same input would fail the same way.  While a run writes to ``out``,
+        another that tries to is refused (``RuntimeError`` naming the directory and the
+        process holding it).
     return_results : bool, optional
         Keep the :class:`~casteljau.FitResult`\ s (default: yes without ``out``, no
         with it: a result holds its problem, tens of kB a track).  When not kept, the
@@ -262,8 +270,28 @@ def fit_many(
             if parameter.default is not inspect.Parameter.empty and name not in ("t", "weights")
         }
         writer = ResultsWriter(out, manifold, {**defaults, **fit_options}, resume=resume)
+    try:
+        run = _start(manifold, raw, fit_options, writer, return_results, total,
+                      batch_size=batch_size, batch_points=batch_points, workers=workers,
+                      client=client, scheduler=scheduler, retries=int(retries),
+                      progress=progress)  # fmt: skip
+    except BaseException:
+        if writer is not None:
+            writer.close()
+        raise
+    if as_completed:
+        return run.iterate()
+    results: dict[int, Any] = {}
+    for track, result in run.iterate(positions=True):  # closes the writer at the end
+        results[track] = result
+    return [results.get(p) for p in range(run.seen)]
+
+
+def _start(manifold, raw, fit_options, writer, return_results, total, **settings) -> _Run:
+    client, scheduler, workers = settings["client"], settings["scheduler"], settings["workers"]
+    batch_size = settings["batch_size"]
     if return_results is None:
-        return_results = out is None
+        return_results = writer is None
     local = client is None and scheduler is None and (workers or os.cpu_count() or 1) > 1
     if local and total is not None and total > batch_size and _main_importable():
         start_server()  # while the tracks are read and cut into batches
@@ -273,20 +301,9 @@ def fit_many(
         fit_options,
         writer=writer,
         return_results=bool(return_results),
-        batch_size=batch_size,
-        batch_points=batch_points,
-        workers=workers,
-        client=client,
-        scheduler=scheduler,
-        retries=int(retries),
-        progress=Progress(total, progress),
+        **{**settings, "progress": Progress(total, settings["progress"])},
     )
-    if as_completed:
-        return run.iterate()
-    results: dict[int, Any] = {}
-    for track, result in run.iterate(positions=True):
-        results[track] = result
-    return [results.get(p) for p in range(run.seen)]
+    return run
 
 
 class _Run:
@@ -297,6 +314,7 @@ class _Run:
         self.__dict__.update(settings)
         self.seen = 0
         self.errors = 0
+        self.changed = 0
         self.ids: dict[Any, int] = {}
 
     def _tracks(self) -> Iterator[Track]:
@@ -311,14 +329,32 @@ class _Run:
                     + (" as strings" if self.writer is not None else "")
                 )
             self.ids[key] = position
+            digest = None
+            if self.writer is not None:
+                from ..results_store import input_digest
+
+                digest = input_digest(*item[2:]) if len(item) == 6 else input_digest(*item[3])
             if self.writer is not None and key in self.writer.done:
-                self.progress.skip()
-                continue
-            if len(item) == 3:  # refused on input
-                yield Track(position, track_id, None, None, None, (), 0, error=item[2])
+                old = self.writer.done[key]
+                if old is None or digest is None or old == digest:
+                    self.progress.skip()
+                    continue
+                if not self.changed:
+                    warnings.warn(
+                        f"fit_many: the input of track {track_id!r} is not the one whose "
+                        f"result out={str(self.writer.directory)!r} holds: it is fitted "
+                        "again, as is every track whose input changed",
+                        RuntimeWarning,
+                        stacklevel=2,
+                    )
+                self.changed += 1
+            if len(item) == 4:  # refused on input
+                yield Track(position, track_id, None, None, None, (), 0, error=item[2],
+                            digest=digest)  # fmt: skip
                 continue
             _, _, t, data, weights, own = item
-            yield Track(position, track_id, t, data, weights, own, track_size(t, data))
+            yield Track(position, track_id, t, data, weights, own, track_size(t, data),
+                        digest=digest)  # fmt: skip
 
     def _payload(self, limit_threads: bool) -> Payload:
         rows = self.writer is not None and not self.return_results
@@ -424,6 +460,7 @@ class _Run:
                 failed = 0
                 for track, outcome in zip(batch.tracks, outcomes, strict=True):
                     if isinstance(outcome, dict):  # a row made by the worker
+                        outcome["input_hash"] = track.digest
                         rows.append(outcome)
                         result = (
                             None
@@ -433,9 +470,8 @@ class _Run:
                     else:
                         result = outcome
                         if self.writer is not None:
-                            rows.append(
-                                result_row(track.track_id, track.position, outcome, self.manifold)
-                            )
+                            row = (track.track_id, track.position, outcome, self.manifold)
+                            rows.append(result_row(*row, track.digest))
                     if isinstance(result, TrackError):
                         failed += 1
                     elif not self.return_results:
@@ -450,3 +486,5 @@ class _Run:
         finally:
             executed.close()  # now, not when collected: stops the pool or cancels the tasks
             self.progress.close()
+            if self.writer is not None:
+                self.writer.close()  # the directory's lock

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import multiprocessing
 import threading
 import uuid
@@ -20,6 +21,23 @@ Payload = Callable[[Batch], tuple]
 
 def failed_records(batch: Batch, error: BaseException, what: str) -> list[TrackError]:
     return [error_record(t.track_id, error, f"{what}: ") for t in batch.tracks]
+
+
+def split(batch: Batch) -> list[Batch]:
+    """The tracks of ``batch`` as batches of one (same index, options and attempts)."""
+    return [Batch(batch.index, [track], batch.options, batch.attempt) for track in batch.tracks]
+
+
+def _pickling_error(batch: Batch) -> Exception | None:
+    """Why the tracks of ``batch`` cannot be pickled (distributed's own error says it
+    inside a dump of its task graph); ``None`` if they can."""
+    try:
+        import cloudpickle
+
+        cloudpickle.dumps([(t.t, t.data, t.weights) for t in batch.tracks])
+    except Exception as error:
+        return error
+    return None
 
 
 def in_process(batches: Iterable[Batch], payload: Payload) -> Iterator[tuple[Batch, list]]:
@@ -75,7 +93,9 @@ def local_pool(
     ``retries`` more times, then they become error records.  A pool whose processes
     die before they run anything (the main module fails when they import it, e.g. a
     script without ``if __name__ == "__main__":``) cannot fit anything: the batches
-    then run in this process, with a :class:`PoolCannotStart` warning.
+    then run in this process, with a :class:`PoolCannotStart` warning.  A batch that
+    cannot be run for another reason (a track that cannot be pickled to be sent) is run
+    again track by track, so that only the track at fault gets an error record.
     """
     context = _context()
 
@@ -119,8 +139,13 @@ def local_pool(
                 except BrokenProcessPool:
                     broken.append(batch)
                     continue
-                except Exception as error:  # e.g. data that cannot be pickled
-                    outcomes = failed_records(batch, error, "the batch could not be run")
+                except Exception as error:  # e.g. a track that cannot be pickled
+                    if len(batch.tracks) > 1:  # find the culprit: each track on its own
+                        again.extend(split(batch))
+                        continue
+                    outcomes = failed_records(
+                        batch, error, "the track could not be sent to a worker process"
+                    )
                 yield batch, outcomes
             if broken:
                 broken += list(in_flight.values())  # they all fail with the pool
@@ -145,11 +170,16 @@ def on_dask(
 
     The tasks have unique keys and no side effects; Dask reruns those of a worker
     that dies (up to its ``distributed.scheduler.allowed-failures``).  A task that
-    fails anyway (``KilledWorker``, ...) becomes error records for its tracks.
+    fails anyway (``KilledWorker``, ...) becomes error records for its tracks.  A batch
+    that cannot be sent (a track that cannot be pickled) is sent again track by track:
+    only the track at fault gets an error record.
     """
+    import logging
+
     from distributed import as_completed
 
     run = uuid.uuid4().hex[:12]
+    keys = itertools.count()
     limit = max(8, 4 * sum(client.nthreads().values()))  # enough to keep every thread busy
     source = iter(batches)
     pending: dict[str, tuple[Batch, Any]] = {}
@@ -164,15 +194,38 @@ def on_dask(
             if batch.ready is not None:
                 ready.append(batch)
                 continue
+            submit(batch)
+
+    def submit(batch: Batch) -> None:
+        # distributed logs the traceback of what it cannot serialize: the error record
+        # of the track says it instead
+        quiet = logging.getLogger("distributed.protocol.pickle")
+        was, quiet.disabled = quiet.disabled, True
+        try:
             future = client.submit(
                 run_batch,
                 *payload(batch),
-                key=f"casteljau-fit_many-{run}-{batch.index}",
+                key=f"casteljau-fit_many-{run}-{batch.index}-{next(keys)}",  # a failed
+                # submit leaves its key taken: a split batch's parts need new ones
                 pure=False,
                 retries=retries,
             )
-            pending[future.key] = (batch, future)
-            queue.add(future)
+        except Exception as error:  # e.g. a track that cannot be pickled
+            if len(batch.tracks) > 1:
+                for part in split(batch):
+                    submit(part)
+                return
+            batch.ready = failed_records(
+                batch,
+                _pickling_error(batch) or error,
+                "the track could not be sent to a Dask worker",
+            )
+            ready.append(batch)
+            return
+        finally:
+            quiet.disabled = was
+        pending[future.key] = (batch, future)
+        queue.add(future)
 
     try:
         refill()

@@ -53,6 +53,10 @@ class Progress:
         if self.bar is not None:
             self.bar.set_postfix(failed=self.failed, refresh=False)
             self.bar.update(tracks)
+            # tqdm shows an update only ``mininterval`` after the last one: a batch that
+            # finishes right after another would stay unseen until the next one finished
+            # (1/117 while 64 are done); batches are few, so show each at once
+            self.bar.refresh()
             return
         now = time.perf_counter()
         if now - self.last >= self.interval:

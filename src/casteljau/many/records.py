@@ -45,6 +45,7 @@ class Track:
     options: tuple  # the track's own options, (name, value) pairs in PER_TRACK_OPTIONS order
     size: int
     error: TrackError | None = None
+    digest: str | None = None  # of the input, with out= (results_store.input_digest)
 
 
 @dataclass

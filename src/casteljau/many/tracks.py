@@ -179,11 +179,12 @@ def from_frame(
     columns: Any,
     weight_column: Any,
     time_unit: str,
-) -> Iterator[tuple[int, Any, Any, Any, Any, tuple] | tuple[int, Any, TrackError]]:
+) -> Iterator[tuple[int, Any, Any, Any, Any, tuple] | tuple[int, Any, TrackError, tuple]]:
     """The tracks of a DataFrame, one per value of ``id_column``, rows sorted by time.
 
     Checks the columns at once (``ValueError`` naming the parameter), then returns a
-    generator; a track whose coordinates cannot be converted comes as an error.  The
+    generator; a track whose coordinates cannot be converted comes as an error, with its
+    ``(t, values, weights)`` as given.  The
     table is cut, its times read and its coordinates converted all at once
     (:class:`TableTracks`); a track with a time that cannot be read keeps its rows and
     times as given, for the fit to name the bad time as ``fit()`` would.
@@ -228,6 +229,9 @@ def from_frame(
                 + ", ".join(map(str, frame.columns))
             )
 
+    if id_column is not None:
+        refuse_missing_ids(frame, id_column)
+
     def generate():
         table = TableTracks(frame, id_column, time_column, time_unit)
         values = frame[names].to_numpy(dtype=float, na_value=np.nan)[table.order]
@@ -246,15 +250,38 @@ def from_frame(
             data = values.reshape((len(values), *manifold.point_shape))
         for position in range(len(table)):
             key = 0 if id_column is None else plain_id(table.keys[position])
-            if position in errors:
-                yield position, key, error_record(key, errors[position])
-                continue
             rows = table.rows(position)
             t = None if time_column is None else table.fit_times(position)
             w = None if weights is None else weights[rows]
+            if position in errors:  # with the input as given, for its digest on resume
+                yield position, key, error_record(key, errors[position]), (t, values[rows], w)
+                continue
             yield position, key, t, data[rows], w, ()
 
     return generate()
+
+
+def refuse_missing_ids(frame: Any, id_column: Any) -> None:
+    """``ValueError`` naming the rows (0-based positions) without an id: NaN, None or an
+    empty string.  Those rows would otherwise make one track of rows that belong to
+    different tracks."""
+    import pandas as pd
+
+    ids = frame[id_column]
+    missing = ids.isna().to_numpy().copy()
+    if ids.dtype == object or pd.api.types.is_string_dtype(ids.dtype):
+        text = ids.astype(object).where(~ids.isna(), "").astype(str).str.strip()
+        missing = missing | (text == "").to_numpy()
+    if not missing.any():
+        return
+    rows = np.flatnonzero(missing)
+    shown = ", ".join(map(str, rows[:10])) + (", ..." if len(rows) > 10 else "")
+    raise ValueError(
+        f"id_column={id_column!r}: {len(rows)} row{'s' if len(rows) > 1 else ''} "
+        f"{'have' if len(rows) > 1 else 'has'} no track id (missing or empty): row"
+        f"{'s' if len(rows) > 1 else ''} {shown} (0-based positions in the DataFrame); give "
+        "every row its track's id or drop those rows"
+    )
 
 
 def lonlat_refused(values: np.ndarray) -> np.ndarray:

@@ -22,12 +22,16 @@ def fit_batch(
     alone than per track inside a stack of 100, and a stacked solver without any cost of
     its own would be about as fast as the loop), so the speed of many fits comes from the
     cores.
+
+    Any ``Exception`` a track's fit raises (a bad input's ``ValueError``, a
+    ``RuntimeError`` from a callback or a manifold, a ``MemoryError``) is that track's
+    result: a failure in one track never costs another track of the batch its fit.
     """
     results: list[FitResult | Exception] = []
     for t, data, weights in tracks:
         try:
             results.append(fit(manifold, data, t, weights=weights, **options))
-        except (ValueError, TypeError, ArithmeticError) as error:
+        except Exception as error:  # this track's failure only (not KeyboardInterrupt)
             results.append(error)
     return results
 
