@@ -347,3 +347,28 @@ def test_messages_of_a_fit_name_the_file_row_and_its_time():
         "(2015-08-14T06:00) are decreasing"
     )
     assert file_rows("row 1: NaN", np.array([7, 9]), RowNames("in.pq")) == "row 10: NaN"
+
+
+# -- a results folder another run is writing --------------------------------------------------
+
+
+def test_a_locked_results_folder_is_a_usage_error(tmp_path, capsys):
+    """A second writer of ``--results`` is refused with the folder named, exit 2, no
+    traceback (fit_many's lock, held here as a running first run would hold it)."""
+    fcntl = pytest.importorskip("fcntl")
+    src = storms(tmp_path / "in.csv")
+    results = tmp_path / "res"
+    out = tmp_path / "o.csv"
+    assert run(src, "--lam", 10, "--every", "6h", "--results", results, out=out) == 0
+    capsys.readouterr()
+    fd = os.open(results / ".casteljau-lock", os.O_CREAT | os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        again = tmp_path / "o2.csv"
+        code = run(src, "--lam", 10, "--every", "6h", "--results", results, "--resume", out=again)
+        err = capsys.readouterr().err
+    finally:
+        os.close(fd)
+    assert code == 2
+    assert "--results" in err and "being written by another" in err and "Traceback" not in err
+    assert not again.exists()

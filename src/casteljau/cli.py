@@ -688,6 +688,7 @@ def _fit_all(args, manifold, tracks):
     ``--results`` already holds come from there, as a BezierCurve or a ``_Refused``.
     """
     from .many import TrackError, fit_many
+    from .results_store import ResultsLocked
 
     if not tracks:
         return
@@ -710,7 +711,7 @@ def _fit_all(args, manifold, tracks):
         )
     except ImportError as err:
         raise UsageError(str(err)) from None
-    except ValueError as err:
+    except (ValueError, ResultsLocked) as err:  # a second writer is refused like a bad folder
         raise UsageError(f"--results: {err}") from None
     fitted = set()
     for label, outcome in run:

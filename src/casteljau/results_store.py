@@ -389,6 +389,10 @@ class ResultsWriter:
         return path
 
 
+class ResultsLocked(RuntimeError):
+    """A results directory that another ``fit_many`` run is writing (its lock is held)."""
+
+
 class _Lock:
     """An exclusive lock on a results directory: ``flock`` on ``DIR/.casteljau-lock``
     (released by the system when the process ends), which holds the holder's pid and
@@ -434,7 +438,7 @@ class _Lock:
 
     def _refuse(self, holder: str) -> None:
         pid, _, host = holder.strip().partition(" ")
-        raise RuntimeError(
+        raise ResultsLocked(
             f"out={str(self.directory)!r} is being written by another fit_many run (pid "
             f"{pid or '?'}{' on ' + host if host else ''}; lock file {self.path}): wait "
             "for it to finish, or write to another directory"
