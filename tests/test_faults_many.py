@@ -153,13 +153,18 @@ def test_resume_refits_a_track_whose_input_changed(tmp_path):
     assert fit_many(S2, weighted, resume=True, **options) == [None] * 6
 
 
-def test_rows_without_a_track_id_are_refused_with_their_row_numbers():
-    pd = pytest.importorskip("pandas")
+def _storm_frame(pd):
+    """The first three tracks as a DataFrame of storms S0, S1, S2 (hour, lon, lat)."""
     rows = []
     for k, (t, x) in enumerate(TRACKS[:3]):
         lon, lat = casteljau.sphere_to_lonlat(x)
         rows += [(f"S{k}", h, a, b) for h, a, b in zip(t, lon, lat, strict=True)]
-    frame = pd.DataFrame(rows, columns=["storm", "hour", "lon", "lat"])
+    return pd.DataFrame(rows, columns=["storm", "hour", "lon", "lat"])
+
+
+def test_rows_without_a_track_id_are_refused_with_their_row_numbers():
+    pd = pytest.importorskip("pandas")
+    frame = _storm_frame(pd)
     frame.loc[[2, 3, 9], "storm"] = np.nan  # rows of two storms without their id
     options = dict(id_column="storm", time_column="hour", lonlat=("lon", "lat"), workers=1,
                    progress=False, lam=LAM)  # fmt: skip
@@ -266,11 +271,7 @@ def test_an_unpicklable_track_fails_alone_on_dask():
 def test_resume_refits_a_dataframe_track_refused_on_input_once_it_is_fixed(tmp_path):
     pytest.importorskip("pyarrow")
     pd = pytest.importorskip("pandas")
-    rows = []
-    for k, (t, x) in enumerate(TRACKS[:3]):
-        lon, lat = casteljau.sphere_to_lonlat(x)
-        rows += [(f"S{k}", h, a, b) for h, a, b in zip(t, lon, lat, strict=True)]
-    frame = pd.DataFrame(rows, columns=["storm", "hour", "lon", "lat"])
+    frame = _storm_frame(pd)
     good = frame.lat.iloc[8]
     frame.loc[8, "lat"] = 95.0  # S1 refused on input
     options = dict(id_column="storm", time_column="hour", lonlat=("lon", "lat"), workers=1,
