@@ -257,12 +257,13 @@ def test_help_documents_the_options():
 
 
 def test_progress_lines_when_stderr_is_not_a_terminal(capsys):
-    from casteljau.cli import _Progress
+    """The command's progress is fit_many's reporter, counting skipped tracks apart."""
+    from casteljau.many.progress import Progress
 
-    progress = _Progress(3, every=0.0)
-    for skipped in (False, True, False):
-        progress.step(skipped)
-    progress.close()
+    progress = Progress(3, 1e-9, label="casteljau fit", failures="skipped")
+    for skipped in (0, 1, 0):
+        progress.update(1, skipped)
+    progress.close(last_line=False)
     err = capsys.readouterr().err
     assert "casteljau fit: 1/3 tracks, 0 skipped" in err
     assert "casteljau fit: 2/3 tracks, 1 skipped" in err

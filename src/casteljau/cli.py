@@ -13,6 +13,7 @@ from . import cli_checks as checks
 from .cli_checks import UsageError
 from .curve import BezierCurve, point_and_velocity
 from .io import write_atomically
+from .many.progress import Progress
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -248,47 +249,6 @@ def _large(path: str) -> bool:
         return os.path.getsize(path) >= _LARGE_INPUT
     except OSError:
         return False
-
-
-class _Progress:
-    """A tqdm bar on a terminal, else a line on stderr every few seconds."""
-
-    def __init__(self, total: int, every: float = 5.0):
-        self.total, self.done, self.skipped, self.every = total, 0, 0, every
-        self.start = self.last = time.perf_counter()
-        self.bar = None
-        if sys.stderr.isatty():
-            try:
-                from tqdm import tqdm
-
-                self.bar = tqdm(total=total, unit="track", file=sys.stderr, leave=False)
-            except ImportError:
-                pass
-
-    def write(self, text: str) -> None:
-        if self.bar is not None:
-            self.bar.write(text, file=sys.stderr)
-        else:
-            print(text, file=sys.stderr)
-
-    def step(self, skipped: bool) -> None:
-        self.done += 1
-        self.skipped += skipped
-        if self.bar is not None:
-            self.bar.update(1)
-            return
-        now = time.perf_counter()
-        if now - self.last >= self.every and self.done < self.total:
-            self.last = now
-            print(
-                f"casteljau fit: {self.done}/{self.total} tracks, {self.skipped} skipped, "
-                f"{now - self.start:.0f} s",
-                file=sys.stderr,
-            )
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
 
 
 def _lam_argument(text: str) -> float | str:
@@ -891,7 +851,7 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
     prepared = _prepare(args, table, columns, manifold)
     split = prepared.split
     _check_resampling(args, prepared)
-    progress = _Progress(len(split))
+    progress = Progress(len(split), True, label="casteljau fit", failures="skipped")
     skipped = 0
     outcomes, labels, tracks = {}, {}, []
     output = _Output(args, columns, prepared)
@@ -901,7 +861,7 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
             if k in prepared.refused:
                 skipped += 1
                 progress.write(f"casteljau fit: skipped {prepared.name(k)}: {prepared.refused[k]}")
-                progress.step(True)
+                progress.update(1, 1)
                 continue
             rows = split.rows(k)
             labels[prepared.label(k)] = k
@@ -917,9 +877,9 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
                 progress.write(f"casteljau fit: skipped {prepared.name(k)}: {reason}")
             else:
                 output.add(k, outcome if isinstance(outcome, BezierCurve) else outcome.curve)
-            progress.step(isinstance(outcome, _Refused))
+            progress.update(1, int(isinstance(outcome, _Refused)))
     finally:
-        progress.close()
+        progress.close(last_line=False)  # the command's summary follows
     fitted = [k for k in labels.values() if not isinstance(outcomes[k], _Refused)]
     skipped += len(labels) - len(fitted)
     results = {prepared.label(k): outcomes[k] for k in fitted}

@@ -1,4 +1,4 @@
-"""Progress of :func:`~casteljau.fit_many` over tracks.
+"""Progress over tracks, of :func:`~casteljau.fit_many` and of ``casteljau fit``.
 
 tqdm on a terminal, else a line every few seconds.
 """
@@ -10,9 +10,20 @@ import time
 
 
 class Progress:
-    """tqdm over the tracks on a terminal; elsewhere a line every ``interval`` seconds."""
+    """tqdm over the tracks on a terminal; elsewhere a line every ``interval`` seconds.
 
-    def __init__(self, total: int | None, progress: bool | float):
+    ``label`` begins every line (``fit_many``, ``casteljau fit``) and ``failures`` names
+    the tracks counted apart (``failed``, or ``skipped`` for the command).
+    """
+
+    def __init__(
+        self,
+        total: int | None,
+        progress: bool | float,
+        label: str = "fit_many",
+        failures: str = "failed",
+    ):
+        self.label, self.failures = label, failures
         self.enabled = progress is not False and progress is not None
         self.total, self.done, self.failed, self.shown = total, 0, 0, 0
         self.start = self.last = time.perf_counter()
@@ -31,7 +42,7 @@ class Progress:
             self.bar = tqdm(
                 total=total,
                 unit="track",
-                desc="fit_many",
+                desc=label,
                 file=sys.stderr,
                 mininterval=0.1 if given is None else given,
                 dynamic_ncols=True,
@@ -51,7 +62,7 @@ class Progress:
         self.done += tracks
         self.failed += failed
         if self.bar is not None:
-            self.bar.set_postfix(failed=self.failed, refresh=False)
+            self.bar.set_postfix({self.failures: self.failed}, refresh=False)
             self.bar.update(tracks)
             # tqdm shows an update only ``mininterval`` after the last one: a batch that
             # finishes right after another would stay unseen until the next one finished
@@ -68,17 +79,27 @@ class Progress:
         rate = self.done / elapsed if elapsed > 0 else 0.0
         of = "" if self.total is None else f"/{self.total}"
         print(
-            f"fit_many: {self.done}{of} tracks, {self.failed} failed, {rate:.1f} tracks/s, "
+            f"{self.label}: {self.done}{of} tracks, {self.failed} {self.failures}, "
+            f"{rate:.1f} tracks/s, "
             f"{elapsed:.1f} s",
             file=sys.stderr,
             flush=True,
         )
 
-    def close(self) -> None:
+    def write(self, text: str) -> None:
+        """A message on stderr that does not break the bar."""
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr, flush=True)
+
+    def close(self, last_line: bool = True) -> None:
+        """Close the bar; elsewhere print the last count (``last_line``, unless a summary
+        of the caller's own follows)."""
         if not self.enabled:
             return
         if self.bar is not None:
             self.bar.close()
-        elif self.done != self.shown:
+        elif last_line and self.done != self.shown:
             self._line(time.perf_counter())  # the last word: how many, how fast
         self.enabled = False
