@@ -179,3 +179,20 @@ def test_load_of_a_saved_result_returns_curve_lam_cost_and_options(tmp_path, fmt
     # and warm-starts a fit as the result did
     warm = casteljau.fit(Euclidean(2), _plane_data()[:6], lam=1.0, init=loaded)
     assert warm.iterations == 0 and warm.cost == pytest.approx(result.cost, rel=1e-12)
+
+
+def test_time_messages_speak_in_the_dates_given():
+    """Times given as dates are reported as dates: an order error names them, and a time
+    outside a curve's domain gets the domain in dates too ("domain [0, 516]" alone said
+    nothing about which days)."""
+    hours = np.datetime64("2020-09-01T00") + np.arange(8) * np.timedelta64(6, "h")
+    x = casteljau.lonlat_to_sphere(np.linspace(120, 135, 8), np.linspace(15, 30, 8))
+    swapped = hours.copy()
+    swapped[3], swapped[4] = hours[4], hours[3]
+    with pytest.raises(
+        ValueError, match=r"t\[3\] = 2020-09-02T00:00:00 and t\[4\] = 2020-09-01T18"
+    ):
+        casteljau.fit(casteljau.Sphere(2), x, swapped, lam=10.0)
+    curve = casteljau.fit(casteljau.Sphere(2), x, hours, lam=10.0).curve
+    with pytest.raises(ValueError, match="2020-09-01T00:00:00 to 2020-09-02T18:00:00"):
+        curve(np.datetime64("2020-09-05T00"))

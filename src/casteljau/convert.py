@@ -844,4 +844,14 @@ def prepare_inputs(
     if t is None:
         return points, None, TimeAxis(None, time_unit)
     times, axis = to_float_times(t, time_unit)
+    if axis.origin is not None and np.ndim(times) == 1:
+        # an order error said in the dates given, not in hours since the first one
+        back = np.flatnonzero(np.diff(times) < 0)
+        if len(back):
+            i = int(back[0])
+            first, second = (str(d)[:19] for d in axis.to_datetime(times[i : i + 2]))
+            raise ValueError(
+                f"t must be increasing (equal times allowed): t[{i}] = {first} and "
+                f"t[{i + 1}] = {second} are decreasing"
+            )
     return points, times, axis

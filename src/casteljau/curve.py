@@ -208,8 +208,13 @@ class TimedCurve:
         slack = 1e-12 * max(1.0, hi - lo) + 4 * np.spacing(abs(self.origin))
         if not extrapolate and (np.any(relative < lo - slack) or np.any(relative > hi + slack)):
             lo, hi = self.domain
+            axis = getattr(self, "time_axis", None)
+            when = ""
+            if axis is not None and axis.origin is not None:  # say it in dates as well
+                first, last = (str(d)[:19] for d in axis.to_datetime([lo, hi]))
+                when = f" {axis.unit}, {first} to {last}"
             raise ValueError(
-                f"times must lie in the curve's domain [{lo:g}, {hi:g}] "
+                f"times must lie in the curve's domain [{lo:g}, {hi:g}]{when} "
                 f"(pass extrapolate=True to {self._extrapolates})"
             )
         return relative, scalar
