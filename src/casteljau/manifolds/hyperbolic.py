@@ -77,8 +77,8 @@ class Hyperbolic(Manifold):
         d(x, y) = \operatorname{arcosh}(-\langle x, y\rangle_M),
 
     with the distance evaluated as :math:`2\operatorname{arsinh}\sqrt{(z - 1)/2}`,
-    :math:`z - 1 = \tfrac12\|y - x\|_M^2` for nearby points and
-    :math:`-\langle x, y\rangle_M - 1` beyond (:meth:`_frame`).  ``log`` is
+    ``z - 1`` from the spatial parts, a sum of two terms that are never negative
+    (:meth:`_frame`).  ``log`` is
     defined everywhere (Hadamard manifold).  Parallel transport along
     :math:`\exp_x(sv)` rotates only the component along :math:`u = v/\|v\|`:
     :math:`u \mapsto \cosh\|v\|\,u + \sinh\|v\|\,x`.  Geodesics, their adjoints
@@ -114,7 +114,7 @@ class Hyperbolic(Manifold):
         return self._lift(y[..., 1:])
 
     @staticmethod
-    def _frame(x: Array, y: Array) -> tuple[Array, Array, Array, Array]:
+    def _frame(x: Array, y: Array, polar: tuple | None = None) -> tuple[Array, Array, Array, Array]:
         r"""``(z - 1, d, sinh d, y - x)`` of every pair (the first three ``(..., 1)``), with
         :math:`z = \cosh d = -\langle x, y\rangle_M`, all from the spatial parts.
 
@@ -139,7 +139,8 @@ class Hyperbolic(Manifold):
         Minkowski norm of :math:`y - zx`, whose coordinates far out are of order
         :math:`z\cosh r` (a relative error 1e-9 for points 14 apart, 8 out).
         """
-        x0, y0, nx, ny, _, turn, sinh_dr, radial, step = _polar_pair(x, y)
+        polar = _polar_pair(x, y) if polar is None else polar  # transport shares it
+        x0, y0, nx, ny, _, turn, sinh_dr, radial, step = polar
         along = sinh_dr * sinh_dr / (1.0 + np.sqrt(1.0 + sinh_dr * sinh_dr))
         zm1 = along + 0.5 * nx * ny * np.sum(turn * turn, axis=-1, keepdims=True)
         sinh_d = np.sqrt(zm1) * np.sqrt(zm1 + 2.0)
@@ -268,17 +269,19 @@ class Hyperbolic(Manifold):
         y = np.asarray(y, dtype=float)
         w = np.asarray(w, dtype=float)
         x, y, w = np.broadcast_arrays(x, y, w)
-        zm1, _, sinh_d, diff = self._frame(x, y)
+        polar = _polar_pair(x, y)
+        zm1, _, sinh_d, diff = self._frame(x, y, polar)
         u_x, u_y = self._directions(x, y, zm1, sinh_d, diff)
-        along = self._along_direction(x, y, w, sinh_d)
+        along = self._along_direction(w, sinh_d, polar)
         # the normal part, then the part along the geodesic: w + a (u_y - u_x) in that
         # order, since u_y - u_x = (z - 1)(x + y)/sinh d is large where both are
         return self.to_tangent(y, (w - along * u_x) + along * u_y)
 
     @staticmethod
-    def _along_direction(x: Array, y: Array, w: Array, sinh_d: Array) -> Array:
+    def _along_direction(w: Array, sinh_d: Array, polar: tuple) -> Array:
         r""":math:`\langle w, u_x\rangle` for ``w`` tangent at ``x`` and :math:`u_x` the unit
-        velocity towards ``y`` (``(..., 1)``), without forming :math:`u_x`.
+        velocity towards ``y`` (``(..., 1)``), without forming :math:`u_x`; ``polar`` is
+        :func:`_polar_pair` of ``(x, y)``.
 
         Far out, :math:`u_x = (y - zx)/\sinh d` is mostly radial and its part orthogonal
         to :math:`\hat x` is :math:`\bar y_\perp/\sinh d`, small beside its rounding
@@ -291,7 +294,7 @@ class Hyperbolic(Manifold):
                 - \frac{\hat x\cdot\bar w}{x_0}\Bigl(\sinh(r_x - r_y)
                 + |\bar y|\,x_0\,\tfrac12|t|^2\Bigr).
         """
-        x0, _, _, ny, ux, turn, sinh_dr, _, _ = _polar_pair(x, y)
+        x0, _, _, ny, ux, turn, sinh_dr, _, _ = polar
         ws = w[..., 1:]
         w_radial = np.sum(ux * ws, axis=-1, keepdims=True)
         y_perp = ny * (np.sum(ux * turn, axis=-1, keepdims=True) * ux - turn)
