@@ -16,6 +16,8 @@ import socket
 
 import numpy as np
 
+from .convert import _unit
+
 
 class UsageError(Exception):
     """A mistake in the command line or the input table: exit status 2."""
@@ -256,15 +258,13 @@ def time_resolution(ns) -> str:
     return "ns"
 
 
-_UNIT_NS = {"s": 10**9, "ms": 10**6, "us": 10**3, "ns": 1}
-
-
 def finer(a: str, b: str) -> str:
-    return a if _UNIT_NS[a] <= _UNIT_NS[b] else b
+    return a if unit_ns(a) <= unit_ns(b) else b
 
 
 def unit_ns(unit: str) -> int:
-    return _UNIT_NS[unit]
+    """Length of a time unit in nanoseconds (the library's table of units)."""
+    return _unit(unit)[1]
 
 
 # -- Ctrl-C and SIGTERM -----------------------------------------------------------------
