@@ -52,7 +52,14 @@ def _figure(title: str, left_3d: bool = True):
 
 def _initial_speed(ax, curve, samples: int) -> None:
     plot_speed(
-        curve, ax, samples=samples, differences=False, knots=False, color="black", label="initial"
+        curve,
+        ax,
+        samples=samples,
+        differences=False,
+        knots=False,
+        color="black",
+        label="initial",
+        legend="best",
     )
     ax.lines[-1].set_linestyle("--")
     ax.set_xlabel("t")
@@ -60,7 +67,14 @@ def _initial_speed(ax, curve, samples: int) -> None:
 
 def _ls_speed(ax, curve, samples: int) -> None:
     plot_speed(
-        curve, ax, samples=samples, differences=False, knots=False, color="tab:orange", label="LS"
+        curve,
+        ax,
+        samples=samples,
+        differences=False,
+        knots=False,
+        color="tab:orange",
+        label="LS",
+        legend="best",
     )
     ax.lines[-1].set_linestyle(":")
     ax.lines[-1].set_linewidth(2.5)
