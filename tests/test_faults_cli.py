@@ -254,6 +254,38 @@ def test_signals_exit_cleanly_and_stop_the_pool(many_storms, tmp_path, name, cod
     assert [pid for pid in started if _running(pid)] == []
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_command_leaves_no_process_behind(many_storms, tmp_path):
+    """SIGKILL cannot be handled: the workers and the fork server notice on their own,
+    also while the killed command is a zombie whose parent waits for its stderr to close
+    (the workers hold it open), as here."""
+    command = [sys.executable, "-m", "casteljau.cli", "fit", str(many_storms), "--lonlat"]
+    command += ["lon,lat", "--time", "when", "--id", "storm", "--workers", "2"]
+    process = subprocess.Popen(
+        [*command, "--out", str(tmp_path / "o.csv")],
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
+    started = []
+    try:
+        deadline = time.monotonic() + 30
+        while len(_descendants(process.pid)) < 3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        started = _descendants(process.pid)
+        assert len(started) >= 3, "the pool did not start"
+        time.sleep(0.3)  # the workers are fitting
+        process.kill()
+        process.communicate(timeout=10)  # returns once every holder of stderr has gone
+        time.sleep(0.2)
+        left = [pid for pid in started if _running(pid)]
+    finally:
+        for pid in [pid for pid in started if _running(pid)]:
+            os.kill(pid, signal.SIGKILL)
+        process.kill()
+        process.wait()
+    assert left == []
+
+
 # -- 8. a scheduler that does not answer ------------------------------------------------------
 
 

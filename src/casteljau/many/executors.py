@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import multiprocessing
+import os
 import threading
 import uuid
 import warnings
@@ -100,7 +101,9 @@ def local_pool(
     context = _context()
 
     def new_pool():
-        return futures.ProcessPoolExecutor(workers, mp_context=context, initializer=init_worker)
+        return futures.ProcessPoolExecutor(
+            workers, mp_context=context, initializer=init_worker, initargs=(os.getpid(),)
+        )
 
     source, again = iter(batches), deque()
     in_flight: dict[futures.Future, Batch] = {}

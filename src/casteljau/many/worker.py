@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import os
+import threading
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -93,8 +96,47 @@ def run_batch(
     ]
 
 
-def init_worker() -> None:
-    """Pool initializer: one BLAS thread per process (the processes fill the cores)."""
+def _exit_with(parent: int, period: float = 0.5) -> None:
+    """End this process soon after process ``parent`` has gone.
+
+    A pool's workers outlive a main process killed by a signal it cannot handle
+    (SIGKILL, or a crash): they are children of the fork server, not of the main
+    process, and nothing else tells them.  They would fit until their batch is done
+    and then sit idle forever."""
+    while True:
+        time.sleep(period)
+        if not _alive(parent):
+            os._exit(1)
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs.  A killed process whose parent has not collected it
+    yet (a zombie) has gone: its parent may be waiting for its output to close, which
+    these workers hold open."""
+    if os.path.exists("/proc/self/stat"):  # Linux: the state tells zombies apart
+        try:
+            with open(f"/proc/{pid}/stat") as f:
+                return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+        except FileNotFoundError:
+            return False
+        except (OSError, IndexError):
+            pass
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. permission: it exists
+        pass
+    return True
+
+
+def init_worker(parent: int | None = None) -> None:
+    """Pool initializer: one BLAS thread per process (the processes fill the cores), and
+    a watch on the main process ``parent``: the worker ends when it has gone."""
+    if parent is not None:
+        threading.Thread(
+            target=_exit_with, args=(parent,), name="casteljau-parent-watch", daemon=True
+        ).start()
     # load every BLAS the fits use first: threadpoolctl limits the libraries loaded now
     import scipy.linalg
     import scipy.sparse.linalg  # noqa: F401
