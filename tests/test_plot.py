@@ -94,6 +94,55 @@ def test_plot_lonlat(tmp_path):
     del ax
 
 
+def test_plot_lonlat_draws_coastlines_where_cartopy_has_them(tmp_path, monkeypatch):
+    """With cartopy's Natural Earth file present the map gets coastlines (a fake cartopy
+    here: the real one is not a dependency), shifted by 360° to reach a map centred past
+    the date line; with the file absent, plain axes and no error."""
+    import types
+
+    folder = tmp_path / "cartopy"
+    shapefile = folder / "shapefiles" / "natural_earth" / "physical" / "ne_110m_coastline.shp"
+    coast = types.SimpleNamespace(coords=[(172.0, 10.0), (178.0, 20.0)])
+
+    class Reader:
+        def __init__(self, path):
+            assert path == str(shapefile)
+
+        def geometries(self):
+            return [types.SimpleNamespace(geoms=[coast])]
+
+    cartopy = types.ModuleType("cartopy")
+    cartopy.config = {"pre_existing_data_dir": "", "data_dir": str(folder)}
+    shapereader = types.ModuleType("cartopy.io.shapereader")
+    shapereader.Reader = Reader
+    cartopy.io = types.ModuleType("cartopy.io")
+    cartopy.io.shapereader = shapereader
+    for name, module in [
+        ("cartopy", cartopy),
+        ("cartopy.io", cartopy.io),
+        ("cartopy.io.shapereader", shapereader),
+    ]:
+        monkeypatch.setitem(sys.modules, name, module)
+    track = _tracks()["across the date line"]
+
+    def grey_lines(ax):
+        return [line for line in ax.lines if line.get_color() == "0.6"]
+
+    fig = plt.figure()
+    assert grey_lines(plot.plot_lonlat(track, fig.add_subplot())) == []  # no file yet
+    shapefile.parent.mkdir(parents=True)
+    shapefile.write_bytes(b"")
+    ax = plot.plot_lonlat(track, fig.add_subplot())
+    (line,) = grey_lines(ax)  # one copy: the one in view, whichever way the map is centred
+    low, high = ax.get_xlim()
+    lon = np.asarray(line.get_xdata())
+    assert low <= lon.min() and lon.max() <= high
+    assert np.allclose(np.mod(lon, 360.0), [172.0, 178.0])
+    assert np.allclose(line.get_ydata(), [10.0, 20.0])
+    assert line.get_zorder() < ax.lines[0].get_zorder()  # under the tracks
+    plt.close(fig)
+
+
 def _check_continuous(ax):
     line = ax.lines[0]
     lon = np.asarray(line.get_xdata())
