@@ -1,4 +1,6 @@
-"""Apparent polar wander, 243–144 Ma: a smooth path of palaeomagnetic poles on S².
+"""
+Apparent polar wander: a smooth path of palaeomagnetic poles on S²
+==================================================================
 
 31 palaeopoles (Kent & Irving 2010), as bundled with the package
 (``casteljau/data/polar_wander_apw.csv``): ages rescaled to [0, 1], angles in
@@ -8,7 +10,7 @@ knots at the data, ``fit`` merges poles of one age into their Riemannian mean,
 weighted by how many they are -- for the data term, what the repeated poles amount to
 to second order in their spread.  The default call converges in well under a second.
 
-Run: ``python examples/sphere_polar_wander.py [--out out/sphere_polar_wander.png]``.
+Run: ``python examples/sphere_polar_wander.py [--out sphere_polar_wander.png]``.
 """
 
 from __future__ import annotations
@@ -22,6 +24,12 @@ from casteljau import Sphere
 
 S2 = Sphere(2)
 OPTIONS: dict = {}  # the defaults: a knot at every distinct age, λ by GCV
+
+# %%
+# The fit
+# -------
+# ``result.problem`` holds the merged data the objective fits (one point per distinct
+# age); the residuals are taken at every pole as given.
 
 
 def main(verbose: bool = True, out: str | None = None) -> dict:
@@ -44,38 +52,62 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
             f"largest {residual.max():.1f}°; path length "
             f"{np.degrees(result.curve.arc_length()):.0f}°"
         )
-    if out is not None:
-        save_figure(result, t_all, poles, out)
-        if verbose:
-            print(f"  picture: {out}")
-    return {
+    found = {
         "initial_cost": initial,
         "final_cost": result.cost,
         "iterations": result.iterations,
         "reason": result.reason,
         "residual_deg_rms": float(np.sqrt(np.mean(residual**2))),
         "result": result,
+        "poles": poles,
     }
+    if out is not None:
+        from casteljau.plot import save_figure
+
+        save_figure(draw(found), out)
+        if verbose:
+            print(f"  picture: {out}")
+    return found
 
 
-def save_figure(result, t_all, poles, out: str) -> None:
-    import matplotlib
+# %%
+# The picture
+# -----------
+# Left: every pole as given (hollow dots) and the fitted path on a longitude/latitude
+# map, its ends marked with their rescaled ages.  Right: the path on the sphere,
+# seen from high above the northern hemisphere, with the merged poles, the control
+# points and the tangents at the junctions.
 
-    matplotlib.use("Agg")
+
+def draw(found: dict):
     import matplotlib.pyplot as plt
 
-    from casteljau.plot import plot_lonlat, plot_sphere, save_figure
+    from casteljau.plot import plot_lonlat, plot_sphere
 
-    fig = plt.figure(figsize=(10, 4.2))
-    ax = plot_lonlat({"APW path": result.curve}, ax=fig.add_subplot(1, 2, 1), data=[poles])
+    result = found["result"]
+    fig = plt.figure(figsize=(11, 4.5), layout="constrained")
+    ax = plot_lonlat({"APW path": result.curve}, ax=fig.add_subplot(1, 2, 1), data=[found["poles"]])
     ax.set_title("palaeopoles 243–144 Ma and the fitted path")
+    line = ax.lines[0].get_xydata()  # the path as drawn (longitudes unwrapped)
+    for point, text in ((line[0], "t = 0"), (line[-1], "t = 1")):
+        ax.plot(*point, "s", color="C0", ms=5)
+        ax.annotate(text, point, xytext=(4, -13), textcoords="offset points", fontsize="small")
     ax = plot_sphere(result, ax=fig.add_subplot(1, 2, 2, projection="3d"), view=(60, 100))
     ax.set_title("on S²")
-    fig.tight_layout()
-    save_figure(fig, out)
+    return fig
 
+
+# %%
+# Run
+# ---
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="out/sphere_polar_wander.png", help="PNG to write")
-    main(out=parser.parse_args().out)
+    parser = argparse.ArgumentParser(description="Apparent polar wander on S²")
+    parser.add_argument("--out", help="write the picture to this PNG instead of showing it")
+    args = parser.parse_args()
+    found = main(out=args.out)
+    if args.out is None:
+        import matplotlib.pyplot as plt
+
+        draw(found)
+        plt.show()

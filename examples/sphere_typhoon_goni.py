@@ -1,4 +1,6 @@
-"""Typhoon Goni (August 2015): a smooth track through a best track, on the sphere S².
+"""
+Typhoon Goni: a smooth track on the sphere S²
+=============================================
 
 The RSMC Tokyo best track of typhoon Goni, 69 positions, as bundled with the
 package (``casteljau/data/typhoon_goni_2015.csv``).  In that file the times are
@@ -12,7 +14,7 @@ a C¹ cubic Bézier curve is fitted on S² with λ chosen by GCV (the default: a
 given back as longitudes and latitudes in degrees, with its speed (km per unit of the
 rescaled time, on an Earth of radius 6371 km).
 
-Run: ``python examples/sphere_typhoon_goni.py [--out out/sphere_typhoon_goni.png]``.
+Run: ``python examples/sphere_typhoon_goni.py [--out sphere_typhoon_goni.png]``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,13 @@ from casteljau import Sphere
 
 EARTH_KM = 6371.0
 OPTIONS: dict = {}  # the defaults: a knot at every time, λ by GCV
+
+# %%
+# The fit
+# -------
+# :func:`casteljau.datasets.typhoon_goni` returns the times and the positions as unit
+# vectors; the fit takes them as they are.  Distances on the unit sphere are angles in
+# radians: times 6371 they are kilometres on the Earth.
 
 
 def main(verbose: bool = True, out: str | None = None) -> dict:
@@ -52,11 +61,7 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
             f" km, largest {residual_km.max():.1f} km"
         )
         print(f"  length of the track {length_km:.0f} km, top speed {speed.max():.0f} km/unit")
-    if out is not None:
-        save_figure(result, out)
-        if verbose:
-            print(f"  picture: {out}")
-    return {
+    found = {
         "initial_cost": initial,
         "final_cost": result.cost,
         "iterations": result.iterations,
@@ -65,25 +70,55 @@ def main(verbose: bool = True, out: str | None = None) -> dict:
         "residual_km_max": float(residual_km.max()),
         "result": result,
     }
+    if out is not None:
+        from casteljau.plot import save_figure
+
+        save_figure(draw(found), out)
+        if verbose:
+            print(f"  picture: {out}")
+    return found
 
 
-def save_figure(result, out: str) -> None:
-    import matplotlib
+# %%
+# The picture
+# -----------
+# :func:`casteljau.plot.plot_lonlat` draws the track on a longitude/latitude map
+# (hollow dots: the best-track positions; line: the fit), :func:`casteljau.plot.plot_sphere`
+# on the sphere with the control points and the tangents at the junctions, and
+# :func:`casteljau.plot.plot_speed` the speed along the track, in km per unit of the
+# rescaled time (the whole track lasts one unit).
 
-    matplotlib.use("Agg")
+
+def draw(found: dict):
     import matplotlib.pyplot as plt
 
-    from casteljau.plot import plot_lonlat, plot_sphere, save_figure
+    from casteljau.plot import plot_lonlat, plot_speed, plot_sphere
 
-    fig = plt.figure(figsize=(10, 4.2))
-    plot_lonlat({"Goni 2015": result}, ax=fig.add_subplot(1, 2, 1))
-    ax = plot_sphere(result, ax=fig.add_subplot(1, 2, 2, projection="3d"), view=(35, 140))
+    result = found["result"]
+    fig = plt.figure(figsize=(11, 7.5), layout="constrained")
+    top, bottom = fig.subfigures(2, 1, height_ratios=[1.3, 1.0])
+    ax = plot_lonlat({"Goni 2015": result}, ax=top.add_subplot(1, 2, 1))
+    ax.set_title("best track (dots) and fit (line)")
+    ax = plot_sphere(result, ax=top.add_subplot(1, 2, 2, projection="3d"), view=(35, 140))
     ax.set_title("on S²: data, curve, control points")
-    fig.tight_layout()
-    save_figure(fig, out)
+    ax = plot_speed(
+        result, ax=bottom.add_subplot(), scale=EARTH_KM, unit="km per unit of rescaled time"
+    )
+    ax.set_xlabel("rescaled time (0: first position, 1: last)")
+    return fig
 
+
+# %%
+# Run
+# ---
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="out/sphere_typhoon_goni.png", help="PNG to write")
-    main(out=parser.parse_args().out)
+    parser = argparse.ArgumentParser(description="Typhoon Goni: a smooth track on S²")
+    parser.add_argument("--out", help="write the picture to this PNG instead of showing it")
+    args = parser.parse_args()
+    found = main(out=args.out)
+    if args.out is None:
+        import matplotlib.pyplot as plt
+
+        draw(found)
+        plt.show()
