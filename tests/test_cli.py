@@ -304,7 +304,7 @@ def test_resampling_many_curves_at_once_equals_each_curve():
     import argparse
 
     import casteljau
-    from casteljau import cli
+    from casteljau.cli import output
 
     rng = np.random.default_rng(2)
     curves = []
@@ -317,8 +317,8 @@ def test_resampling_many_curves_at_once_equals_each_curve():
         curves.append(curve.curve)
     for samples, exact in [(101, True), (5, False)]:
         args = argparse.Namespace(every=None, samples=samples)
-        times, owner = cli._resample_times(args, curves)
-        points, speed = cli._evaluate_all(curves, times, owner)
+        times, owner = output.resample_times(args, curves)
+        points, speed = output.evaluate_all(curves, times, owner)
         for k, curve in enumerate(curves):
             s = times[owner == k]
             np.testing.assert_array_equal(s, np.linspace(*curve.domain, samples))
@@ -332,7 +332,7 @@ def test_resampling_many_curves_at_once_equals_each_curve():
     values = [rng.uniform(-1, 11, 30) for _ in knots]
     flat, count = np.concatenate(knots), np.array([len(k) for k in knots])
     owner = np.repeat(np.arange(len(knots)), 30)
-    found = cli._searchsorted_right(flat, np.cumsum(count) - count, count, np.concatenate(values),
+    found = output.searchsorted_right(flat, np.cumsum(count) - count, count, np.concatenate(values),
                                     owner)  # fmt: skip
     want = [np.searchsorted(k, v, side="right") for k, v in zip(knots, values, strict=True)]
     np.testing.assert_array_equal(found, np.concatenate(want))
@@ -341,7 +341,7 @@ def test_resampling_many_curves_at_once_equals_each_curve():
 def test_quaternion_signs_continuous_per_track_at_once():
     from scipy.spatial.transform import Rotation
 
-    from casteljau import cli
+    from casteljau.cli import output
     from casteljau.convert import matrices_to_quaternions
 
     rng = np.random.default_rng(8)
@@ -349,13 +349,13 @@ def test_quaternion_signs_continuous_per_track_at_once():
     owner = np.repeat(np.arange(len(tracks)), [len(m) for m in tracks])
     q = matrices_to_quaternions(np.concatenate(tracks), continuous=False)
     q *= rng.choice([-1.0, 1.0], size=(len(q), 1))
-    got = cli._continuous(q, owner)
+    got = output.continuous_signs(q, owner)
     for k, m in enumerate(tracks):
         np.testing.assert_array_equal(got[owner == k], matrices_to_quaternions(m))
 
 
 def test_csv_lines_are_the_text_pandas_writes():
-    from casteljau import cli
+    from casteljau.cli import output
 
     values = [0.1 + 0.2, -0.0, 1e-05, 1e16, 172.5, 2.0 / 3.0, 5e-324, 180.0]
     frame = pd.DataFrame(
@@ -367,14 +367,14 @@ def test_csv_lines_are_the_text_pandas_writes():
         }
     )
     want = frame.to_csv(index=False, header=False).splitlines(keepends=True)
-    assert cli._csv_lines(frame) == want
+    assert output.csv_lines(frame) == want
     for name, value in [("id", "a,b"), ("id", 'say "hi"'), ("x", np.nan), ("x", np.inf)]:
         odd = frame.copy()
         odd.loc[3, name] = value
-        assert cli._csv_lines(odd) == odd.to_csv(index=False, header=False).splitlines(True)
+        assert output.csv_lines(odd) == odd.to_csv(index=False, header=False).splitlines(True)
     odd = frame.copy()
     odd.loc[3, "id"] = "two\nlines"
-    assert cli._csv_lines(odd) is None  # a field spans lines: the caller writes the table whole
+    assert output.csv_lines(odd) is None  # a field spans lines: the caller writes the table whole
 
 
 def test_output_rows_follow_the_first_appearance_of_each_track(tmp_path, capsys):

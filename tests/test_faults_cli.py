@@ -369,7 +369,7 @@ def test_parquet_rows_are_counted_from_one(tmp_path, capsys):
 
 
 def test_messages_of_a_fit_name_the_file_row_and_its_time():
-    from casteljau.cli_checks import RowNames, file_rows
+    from casteljau.cli.checks import RowNames, file_rows
 
     times = np.array(["2015-08-14T00:00", "2015-08-14T06:00", "2015-08-14T12:00"])
     message = "t must be increasing: t[1] = 306 and t[2] = 300 are decreasing"

@@ -36,6 +36,9 @@ from .manifolds.base import Array, Manifold
 from .manifolds.rotations import Rotations
 from .manifolds.special_euclidean import SpecialEuclidean
 
+#: The Earth's mean radius in km: speeds and distances of lon/lat tracks on S².
+EARTH_RADIUS_KM = 6371.0
+
 __all__ = [
     "TimeAxis",
     "as_manifold_points",

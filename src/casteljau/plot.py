@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .convert import sphere_to_lonlat
+from .convert import EARTH_RADIUS_KM, sphere_to_lonlat
 from .curve import BezierCurve
 from .manifolds import Rotations, SpecialEuclidean, Sphere
 
@@ -374,8 +374,6 @@ def _coastlines(ax) -> None:
 
 _SPEED_GID = "casteljau.plot_speed"
 _EARTH = "casteljau.plot_speed.earth"
-#: The Earth's mean radius, for speeds on S² in km.
-EARTH_RADIUS_KM = 6371.0
 
 
 def plot_speed(

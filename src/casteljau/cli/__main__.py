@@ -1,0 +1,7 @@
+"""``python -m casteljau.cli``: the ``casteljau`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())
