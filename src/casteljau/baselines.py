@@ -76,16 +76,58 @@ def tangent_space_fit(
         Where the data live.
     data : array_like, shape ``(m, *point_shape)``
         Data points (plain arrays; tangent vectors may be matrices, e.g. on SO(3)).
-    t, lam, degree, samples, knots, segments, weights :
+    t, lam, degree, samples : optional
         As for :func:`casteljau.fit` (``lam = numpy.inf`` interpolates the logs).
     base : array_like, shape ``point_shape``, optional
         The base point :math:`q` of the tangent space; default ``data[0]``.  A data
         point in the cut locus of ``base`` raises ``ValueError``.
+    knots, segments, weights : optional
+        As for :func:`casteljau.fit`.
 
     Returns
     -------
     BezierCurve
         On ``manifold``, with the knots (and origin) of the Euclidean fit.
+
+    Raises
+    ------
+    ValueError
+        For a data point in the cut locus of ``base`` (on the sphere: antipodal to
+        it), and for whatever :func:`casteljau.fit` refuses.
+    TypeError
+        As for :func:`casteljau.fit`.
+
+    See Also
+    --------
+    fit : The proposed method; ``fit(..., init="tangent")`` starts from this curve.
+
+    Examples
+    --------
+    On the sphere the tangent-space curve costs more than the optimum of the same
+    model; on ℝⁿ the two are the same curve:
+
+    >>> import numpy as np, casteljau
+    >>> S2 = casteljau.Sphere(2)
+    >>> data = casteljau.lonlat_to_sphere([0, 20, 40, 60, 80], [0, 10, 5, 15, 10])
+    >>> curve = casteljau.tangent_space_fit(S2, data, lam=10.0)
+    >>> problem = casteljau.FittingProblem(S2, data, lam=10.0)
+    >>> tangent = problem.cost(problem.layout.free_points(curve.control_points))
+    >>> optimum = casteljau.fit(S2, data, lam=10.0).cost
+    >>> round(tangent, 4), round(optimum, 4)
+    (0.0472, 0.0468)
+    >>> plane = casteljau.Euclidean(2)
+    >>> points = np.c_[np.arange(5.0), np.sin(np.arange(5.0))]
+    >>> flat = casteljau.tangent_space_fit(plane, points, lam=3.0)
+    >>> bool(np.allclose(flat([0.5, 2.5]), casteljau.fit(plane, points, lam=3.0).curve([0.5, 2.5])))
+    True
+
+    The paper's Table 1 data fail, as the paper notes: :math:`d_3 = -d_0`.
+
+    >>> table1 = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> casteljau.tangent_space_fit(S2, table1, lam=10.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: tangent_space_fit: log at the base point is undefined for some data point ...
     """
     manifold = check_manifold(manifold)
     data = check_data(manifold, data)

@@ -70,12 +70,23 @@ def lonlat_to_sphere(
 ) -> Array:
     r"""Unit vectors :math:`(\cos\varphi\cos\lambda,\ \cos\varphi\sin\lambda,\ \sin\varphi)`.
 
+    Converts longitudes :math:`\lambda` and latitudes :math:`\varphi` to points of
+    ``Sphere(2)``, the data :func:`fit` takes; :func:`sphere_to_lonlat` converts back.
+
+    .. math::
+
+        x = \bigl(\cos\varphi\cos\lambda,\ \cos\varphi\sin\lambda,\ \sin\varphi\bigr)
+
     Parameters
     ----------
     lon, lat : array_like, broadcastable
         Longitudes :math:`\lambda` (any value, any convention) and latitudes
         :math:`\varphi` in [-90, 90] (or colatitudes :math:`90 - \varphi` in [0, 180]
         with ``colatitude=True``), in degrees, or radians with ``degrees=False``.
+    degrees : bool
+        Angles in degrees (default) or radians.
+    colatitude : bool
+        ``lat`` holds colatitudes (angles from the north pole).
 
     Returns
     -------
@@ -83,8 +94,25 @@ def lonlat_to_sphere(
         Points on :math:`\mathbb S^2` (north pole ``(0, 0, 1)``, ``(1, 0, 0)`` at
         longitude 0 on the equator).
 
-    A latitude out of range, or NaN / inf anywhere, raises ``ValueError`` naming the
-    first bad row.
+    Raises
+    ------
+    ValueError
+        For a latitude out of range, or NaN / inf anywhere, naming the first bad row
+        (and suggesting ``colatitude=True`` for a latitude in (90, 180]).
+
+    See Also
+    --------
+    sphere_to_lonlat : The inverse.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> casteljau.lonlat_to_sphere([0, 90, 10], [0, 0, 90]).round(6) + 0.0
+    array([[1., 0., 0.],
+           [0., 1., 0.],
+           [0., 0., 1.]])
+    >>> np.round(casteljau.lonlat_to_sphere(45, 30), 6)
+    array([0.612372, 0.612372, 0.5     ])
     """
     lon, lat = np.broadcast_arrays(np.asarray(lon, dtype=float), np.asarray(lat, dtype=float))
     quarter = 90.0 if degrees else np.pi / 2
@@ -117,11 +145,43 @@ def lonlat_to_sphere(
 def longitude_convention(lon: ArrayLike, degrees: bool = True) -> str | float:
     """The convention of a track's longitudes, for :func:`sphere_to_lonlat`.
 
+    So that a fitted track can be given back in the longitudes its data came in:
+
     * ``"360"`` for a track in [0, 360), ``"180"`` for one in (-180, 180] (a track in
       both, i.e. in [0, 180], gets the one whose boundary it stays away from);
-    * for an unwrapped track, continuous across the date line and outside both ranges
-      (say 170 → 190), the first longitude as a float: a *reference*, so that points
+    * for an unwrapped track, continuous across 0 or ±180 and outside both ranges
+      (say 350 → 370), the first longitude as a float: a *reference*, so that points
       converted back continue the track continuously from there.
+
+    Parameters
+    ----------
+    lon : array_like
+        The track's longitudes (NaN and inf are ignored).
+    degrees : bool
+        Degrees (default) or radians.
+
+    Returns
+    -------
+    str or float
+        ``"180"``, ``"360"``, or a reference longitude; ``"180"`` for no finite
+        longitude.
+
+    See Also
+    --------
+    sphere_to_lonlat : Takes the convention.
+
+    Examples
+    --------
+    >>> import casteljau
+    >>> casteljau.longitude_convention([10, 200, 350])
+    '360'
+    >>> casteljau.longitude_convention([-170, 10])
+    '180'
+    >>> casteljau.longitude_convention([350, 365, 370])  # unwrapped past 360
+    350.0
+    >>> points = casteljau.lonlat_to_sphere([350, 365, 370], [0, 0, 0])
+    >>> casteljau.sphere_to_lonlat(points, convention=350.0)[0]
+    array([350., 365., 370.])
     """
     lon = np.asarray(lon, dtype=float).ravel()
     lon = lon[np.isfinite(lon)]
@@ -189,6 +249,11 @@ def sphere_to_lonlat(
 ) -> tuple[Array, Array]:
     r"""Longitudes and latitudes of unit vectors (inverse of :func:`lonlat_to_sphere`).
 
+    With :math:`x = (x_1, x_2, x_3)`,
+    :math:`\lambda = \operatorname{atan2}(x_2, x_1)` and
+    :math:`\varphi = \operatorname{atan2}\bigl(x_3, \sqrt{x_1^2 + x_2^2}\bigr)`, the
+    longitudes then put in the requested convention.
+
     Parameters
     ----------
     x : array_like, shape ``(..., 3)``
@@ -205,9 +270,32 @@ def sphere_to_lonlat(
 
     Returns
     -------
-    lon, lat : ndarray, shape ``(...)``
-        Latitudes from ``arctan2(z, hypot(x, y))``, accurate up to the poles (where the
-        longitude is arbitrary: ``arctan2(y, x)`` of rounding-level components).
+    lon : ndarray, shape ``(...)``
+        Longitudes in the convention asked for (at the poles the longitude is
+        arbitrary: ``arctan2(y, x)`` of rounding-level components).
+    lat : ndarray, shape ``(...)``
+        Latitudes (or colatitudes) from ``arctan2(z, hypot(x, y))``, accurate up to
+        the poles.
+
+    Raises
+    ------
+    ValueError
+        For ``x`` whose last axis is not of length 3, or an unknown ``convention``.
+
+    See Also
+    --------
+    lonlat_to_sphere : The inverse.
+    longitude_convention : The convention of given longitudes.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> points = casteljau.lonlat_to_sphere([170, 190, 200], [10, 20, 30])
+    >>> lon, lat = casteljau.sphere_to_lonlat(points)
+    >>> lon.round(6), lat.round(6)
+    (array([ 170., -170., -160.]), array([10., 20., 30.]))
+    >>> casteljau.sphere_to_lonlat(points, convention="360")[0].round(6)
+    array([170., 190., 200.])
     """
     x = np.asarray(x, dtype=float)
     if x.shape[-1:] != (3,):
@@ -505,10 +593,48 @@ def _numbers(t: Any, name: str = "times") -> Array:
 class TimeAxis:
     """How float times relate to calendar times: ``t = (time - origin) / unit``.
 
-    ``origin`` is a ``numpy.datetime64`` (stored with nanosecond resolution, UTC for
-    time-zone-aware input) or ``None`` for times that were numbers to begin with, in
-    which case ``unit`` only labels them.  ``unit`` is one of ``ns, us, ms, s, min, h,
-    D, W`` (aliases such as ``"hours"`` are accepted and normalised).
+    A curve fitted to dates/times keeps one as ``curve.time_axis``, so that it can be
+    evaluated at dates/times and give its domain in them.  The unit matters for a
+    fixed λ (the acceleration scales as time⁻³), not for an automatic one.
+
+    Parameters
+    ----------
+    origin : numpy.datetime64 or None
+        The date/time of ``t = 0`` (stored with nanosecond resolution, UTC for
+        time-zone-aware input), or ``None`` for times that were numbers to begin
+        with, in which case ``unit`` only labels them.
+    unit : str
+        One of ``ns, us, ms, s, min, h, D, W`` (aliases such as ``"hours"`` are
+        accepted and normalised).
+
+    Attributes
+    ----------
+    origin : numpy.datetime64 or None
+        As given, in nanoseconds.
+    unit : str
+        The canonical name of the unit.
+    nanoseconds : int
+        The length of one unit.
+
+    Raises
+    ------
+    ValueError
+        For an unknown unit, or an origin that is not one date/time.
+
+    See Also
+    --------
+    to_float_times : Float times and their axis from dates/times.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> axis = casteljau.TimeAxis(np.datetime64("2024-01-01"), "hours")
+    >>> axis.unit
+    'h'
+    >>> float(axis.to_float(np.datetime64("2024-01-02T06:00")))
+    30.0
+    >>> axis.to_datetime([1.5])
+    array(['2024-01-01T01:30:00.000000000'], dtype='datetime64[ns]')
     """
 
     origin: np.datetime64 | None
@@ -583,6 +709,39 @@ def to_float_times(t: Any, unit: str = "h") -> tuple[Array, TimeAxis]:
     ``unit``, with no origin.  Integer and float arrays are returned as they are (as
     floats), with ``TimeAxis(None, unit)``.  A missing or unparseable time raises
     ``ValueError`` naming its row.
+
+    :func:`fit` does this itself for dates/times in ``t``; this function is for
+    doing it by hand (to choose the origin, or to evaluate a curve at float times).
+
+    Parameters
+    ----------
+    t : array_like
+        Dates/times, durations, or numbers.
+    unit : str
+        The unit of the float times (``"h"``, ``"min"``, ``"s"``, ``"D"``, ...).
+
+    Returns
+    -------
+    times : ndarray
+        Float times, the first date/time at 0.
+    axis : TimeAxis
+        Their origin and unit.
+
+    Raises
+    ------
+    ValueError
+        For an unknown unit, or a missing or unparseable time (naming its row).
+
+    Examples
+    --------
+    >>> import casteljau
+    >>> t, axis = casteljau.to_float_times(["2024-03-01T00:00", "2024-03-01T06:30", "2024-03-02"])
+    >>> t
+    array([ 0. ,  6.5, 24. ])
+    >>> axis
+    TimeAxis(origin=np.datetime64('2024-03-01T00:00:00.000000000'), unit='h')
+    >>> casteljau.to_float_times(["2024-03-01", "2024-03-03"], unit="D")[0]
+    array([0., 2.])
     """
     _unit(unit)
     delta = _timedeltas(t)
@@ -629,10 +788,54 @@ def _is_rotation(obj: Any) -> bool:
 
 
 def quaternions_to_matrices(q: ArrayLike, scalar_first: bool = False) -> Array:
-    """Rotation matrices ``(..., 3, 3)`` of quaternions ``(..., 4)``, normalised first.
+    r"""Rotation matrices ``(..., 3, 3)`` of quaternions ``(..., 4)``, normalised first.
 
     Order ``(x, y, z, w)`` as scipy (``scalar_first=True``: ``(w, x, y, z)``); ``q`` and
     ``-q`` give the same rotation.  A zero or non-finite quaternion raises ``ValueError``.
+    For a unit quaternion :math:`(x, y, z, w)`,
+
+    .. math::
+
+        R = \begin{pmatrix}
+            1 - 2(y^2 + z^2) & 2(xy - zw) & 2(xz + yw) \\
+            2(xy + zw) & 1 - 2(x^2 + z^2) & 2(yz - xw) \\
+            2(xz - yw) & 2(yz + xw) & 1 - 2(x^2 + y^2)
+        \end{pmatrix}.
+
+    Parameters
+    ----------
+    q : array_like, shape ``(..., 4)``
+        Quaternions, not necessarily of unit norm.
+    scalar_first : bool
+        ``(w, x, y, z)`` order instead of scipy's ``(x, y, z, w)``.
+
+    Returns
+    -------
+    ndarray, shape ``(..., 3, 3)``
+        Rotation matrices, points of ``Rotations(3)``.
+
+    Raises
+    ------
+    ValueError
+        For a last axis not of length 4, or a zero or non-finite quaternion.
+
+    See Also
+    --------
+    matrices_to_quaternions : The inverse.
+
+    Examples
+    --------
+    A quarter turn about z, in both orders:
+
+    >>> import numpy as np, casteljau
+    >>> c = np.cos(np.pi / 4)
+    >>> casteljau.quaternions_to_matrices([0, 0, c, c]).round(6) + 0.0
+    array([[ 0., -1.,  0.],
+           [ 1.,  0.,  0.],
+           [ 0.,  0.,  1.]])
+    >>> bool(np.allclose(casteljau.quaternions_to_matrices([c, 0, 0, c], scalar_first=True),
+    ...                  casteljau.quaternions_to_matrices([0, 0, c, c])))
+    True
     """
     q = np.asarray(q, dtype=float)
     if q.shape[-1:] != (4,):
@@ -659,6 +862,35 @@ def rotations_to_matrices(rotations: Any, scalar_first: bool = False) -> Array:
 
     Quaternions have shape ``(..., 4)``, scalar-last as scipy unless ``scalar_first``;
     arrays of shape ``(..., 3, 3)`` are returned as float arrays.
+
+    Parameters
+    ----------
+    rotations : scipy.spatial.transform.Rotation or array_like
+        A ``Rotation``, quaternions ``(..., 4)`` or matrices ``(..., 3, 3)``.
+    scalar_first : bool
+        Quaternions in ``(w, x, y, z)`` order.
+
+    Returns
+    -------
+    ndarray, shape ``(..., 3, 3)``
+        Rotation matrices.
+
+    Raises
+    ------
+    ValueError
+        For an array of another shape, or a zero or non-finite quaternion.
+
+    See Also
+    --------
+    matrices_to_rotation : Back to a scipy ``Rotation``.
+
+    Examples
+    --------
+    >>> import casteljau
+    >>> from scipy.spatial.transform import Rotation
+    >>> turns = Rotation.from_euler("z", [[0], [90]], degrees=True)
+    >>> casteljau.rotations_to_matrices(turns).shape
+    (2, 3, 3)
     """
     if _is_rotation(rotations):
         return np.asarray(rotations.as_matrix(), dtype=float)
@@ -674,7 +906,35 @@ def rotations_to_matrices(rotations: Any, scalar_first: bool = False) -> Array:
 
 
 def matrices_to_rotation(matrices: ArrayLike):
-    """A scipy ``Rotation`` (a stack for ``(m, 3, 3)``) of SO(3) matrices, e.g. ``curve(t)``."""
+    """A scipy ``Rotation`` (a stack for ``(m, 3, 3)``) of SO(3) matrices, e.g. ``curve(t)``.
+
+    Parameters
+    ----------
+    matrices : array_like, shape ``(3, 3)`` or ``(m, 3, 3)``
+        Rotation matrices.
+
+    Returns
+    -------
+    scipy.spatial.transform.Rotation
+        One rotation, or a stack of ``m``.
+
+    Raises
+    ------
+    ValueError
+        For another shape.
+
+    See Also
+    --------
+    rotations_to_matrices : The inverse.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> quarter = casteljau.quaternions_to_matrices([0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)])
+    >>> rotation = casteljau.matrices_to_rotation(quarter)
+    >>> rotation.as_euler("xyz", degrees=True).round(6) + 0.0
+    array([ 0.,  0., 90.])
+    """
     from scipy.spatial.transform import Rotation
 
     m = np.asarray(matrices, dtype=float)
@@ -691,6 +951,39 @@ def matrices_to_quaternions(
     With ``continuous`` (default), signs are chosen along the first axis so that
     consecutive quaternions have a non-negative inner product (no jumps from ``q`` to
     ``-q`` in a resampled track); the first has a non-negative scalar part.
+
+    Parameters
+    ----------
+    matrices : array_like, shape ``(..., 3, 3)``
+        Rotation matrices (e.g. a fitted curve's points).
+    scalar_first : bool
+        Return ``(w, x, y, z)`` instead of scipy's ``(x, y, z, w)``.
+    continuous : bool
+        Choose the signs for continuity along the first axis.
+
+    Returns
+    -------
+    ndarray, shape ``(..., 4)``
+        Unit quaternions.
+
+    Raises
+    ------
+    ValueError
+        For matrices of another shape.
+
+    See Also
+    --------
+    quaternions_to_matrices : The inverse.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> quarter = casteljau.quaternions_to_matrices([0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)])
+    >>> casteljau.matrices_to_quaternions(np.stack([np.eye(3), quarter])).round(6)
+    array([[0.      , 0.      , 0.      , 1.      ],
+           [0.      , 0.      , 0.707107, 0.707107]])
+    >>> casteljau.matrices_to_quaternions(quarter, scalar_first=True).round(6)
+    array([0.707107, 0.      , 0.      , 0.707107])
     """
     m = np.asarray(matrices, dtype=float)
     if m.shape[-2:] != (3, 3):
@@ -715,6 +1008,45 @@ def poses_to_se3(rotations: Any, translations: ArrayLike, scalar_first: bool = F
     ``rotations`` as for :func:`rotations_to_matrices` (a ``Rotation``, quaternions or
     matrices), ``translations`` of shape ``(..., 3)``.  The layout is
     ``(R.ravel(), p)`` (:meth:`SpecialEuclidean.point`).
+
+    Parameters
+    ----------
+    rotations : scipy.spatial.transform.Rotation or array_like
+        Orientations: a ``Rotation``, quaternions ``(..., 4)`` or matrices ``(..., 3, 3)``.
+    translations : array_like, shape ``(..., 3)``
+        Positions, one per rotation.
+    scalar_first : bool
+        Quaternions in ``(w, x, y, z)`` order.
+
+    Returns
+    -------
+    ndarray, shape ``(..., 12)``
+        Points of ``SpecialEuclidean(3)``.
+
+    Raises
+    ------
+    ValueError
+        For rotations or translations of the wrong shape, or different batch shapes.
+
+    See Also
+    --------
+    se3_to_poses : The inverse.
+
+    Examples
+    --------
+    >>> import casteljau
+    >>> from scipy.spatial.transform import Rotation
+    >>> turns = Rotation.from_euler("z", [[0], [90]], degrees=True)
+    >>> poses = casteljau.poses_to_se3(turns, [[0, 0, 0], [1, 2, 3]])
+    >>> poses.shape
+    (2, 12)
+    >>> quaternions, translations = casteljau.se3_to_poses(poses)
+    >>> quaternions.round(6)
+    array([[0.      , 0.      , 0.      , 1.      ],
+           [0.      , 0.      , 0.707107, 0.707107]])
+    >>> translations
+    array([[0., 0., 0.],
+           [1., 2., 3.]])
     """
     r = rotations_to_matrices(rotations, scalar_first)
     p = np.asarray(translations, dtype=float)
@@ -729,7 +1061,37 @@ def poses_to_se3(rotations: Any, translations: ArrayLike, scalar_first: bool = F
 
 
 def se3_to_poses(points: ArrayLike, scalar_first: bool = False) -> tuple[Array, Array]:
-    """Quaternions ``(..., 4)`` (continuous signs) and translations ``(..., 3)`` of SE(3) points."""
+    """Quaternions ``(..., 4)`` (continuous signs) and translations ``(..., 3)`` of SE(3) points.
+
+    The inverse of :func:`poses_to_se3`, e.g. for a fitted curve's points
+    ``curve(t)`` on ``SpecialEuclidean(3)``.
+
+    Parameters
+    ----------
+    points : array_like, shape ``(..., 12)``
+        Points of ``SpecialEuclidean(3)``.
+    scalar_first : bool
+        Return quaternions in ``(w, x, y, z)`` order.
+
+    Returns
+    -------
+    quaternions : ndarray, shape ``(..., 4)``
+        Unit quaternions, signs continuous along the first axis
+        (:func:`matrices_to_quaternions`).
+    translations : ndarray, shape ``(..., 3)``
+        Positions.
+
+    See Also
+    --------
+    poses_to_se3 : The inverse.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> pose = casteljau.poses_to_se3(np.eye(3), [1.0, 2.0, 3.0])
+    >>> casteljau.se3_to_poses(pose)
+    (array([0., 0., 0., 1.]), array([1., 2., 3.]))
+    """
     se3 = SpecialEuclidean(3)
     r, p = se3.split(points)
     return matrices_to_quaternions(r, scalar_first), p

@@ -179,6 +179,34 @@ class TimedCurve:
 
         ``t`` is absolute time: the curve evaluates at ``t - origin``.  A curve fitted
         to dates/times (``curve.time_axis``) also takes dates/times here.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Times in the domain (or dates/times, for a curve fitted to them).
+        extrapolate : bool
+            Allow times outside the domain: the end segments are continued (their
+            Bézier polynomials evaluated beyond ``[0, 1]``).
+
+        Returns
+        -------
+        ndarray
+            One point (shape ``point_shape``) for a scalar time, else shape
+            ``(t.size, *point_shape)`` (``t`` flattened).
+
+        Raises
+        ------
+        ValueError
+            For a time outside the domain (without ``extrapolate``), NaN or inf.
+
+        Examples
+        --------
+        >>> import casteljau
+        >>> line = casteljau.BezierCurve(casteljau.Euclidean(1), [[[0.0], [1.0], [2.0]]])
+        >>> line(0.25), line([0.0, 1.0]).shape
+        (array([0.5]), (2, 1))
+        >>> line(2.0, extrapolate=True)
+        array([4.])
         """
         relative, scalar = self._local_times(t, extrapolate)
         points = self._evaluate(relative)
@@ -189,7 +217,20 @@ class TimedCurve:
         raise NotImplementedError
 
     def sample(self, n: int = 201) -> tuple[Array, Array]:
-        """``n`` equispaced (absolute) times over the domain and the curve's points there."""
+        """``n`` equispaced (absolute) times over the domain and the curve's points there.
+
+        Parameters
+        ----------
+        n : int
+            Number of times (≥ 1), the ends of the domain included.
+
+        Returns
+        -------
+        times : ndarray, shape ``(n,)``
+            The times, ``origin`` added.
+        points : ndarray, shape ``(n, *point_shape)``
+            The curve there.
+        """
         relative = np.linspace(self.knots[0], self.knots[-1], check_count("n", n, 1))
         return self.origin + relative, self._evaluate(relative)
 
@@ -223,6 +264,26 @@ class TimedCurve:
 class BezierCurve(TimedCurve):
     r"""A composite Bézier curve :math:`\mathbf B: [t_0, t_n] \to \mathcal M` (paper, eq. (2)).
 
+    Segment :math:`i` is the Bézier curve of degree :math:`K` with control points
+    :math:`b^i_0, \dots, b^i_K`, evaluated by De Casteljau's algorithm with geodesics
+    :math:`g(u; x, y) = \exp_x(u\log_x y)` (paper, eq. (3)):
+
+    .. math::
+
+        x^{[0]}_j = b^i_j, \qquad
+        x^{[k]}_j = g\bigl(u;\, x^{[k-1]}_j, x^{[k-1]}_{j+1}\bigr), \qquad
+        \mathbf B(t) = x^{[K]}_0, \qquad u = \frac{t - t_i}{h_i},\ h_i = t_{i+1} - t_i.
+
+    On :math:`\mathbb R^n` this is the ordinary Bézier curve
+    :math:`\sum_j \binom Kj u^j (1-u)^{K-j} b^i_j`.  :func:`fit` and
+    :func:`interpolate` return C¹ curves (``result.curve``); one can also be built
+    from control points, as here.
+
+    Calling the curve with times of shape ``(m,)`` returns points of shape
+    ``(m, *point_shape)``; a scalar time returns one point.  ``domain`` and ``times``
+    are absolute (``origin`` added), ``knots`` relative.  The control points and knots
+    are read-only copies of the arrays given.
+
     Parameters
     ----------
     manifold : Manifold
@@ -239,12 +300,70 @@ class BezierCurve(TimedCurve):
         ``origin`` = its first knot and ``knots[0] = 0``, so that the arithmetic never
         sees large absolute times (``1e12 + 1.5`` is ``1.5`` after the origin).
 
-    Segment ``i`` is evaluated on :math:`[t_i, t_{i+1}]` at the local parameter
-    :math:`u = (t - t_i)/h_i`, :math:`h_i = t_{i+1} - t_i`, by De Casteljau with
-    geodesics.  Calling the curve with times of shape ``(m,)`` returns points of
-    shape ``(m, *point_shape)``; a scalar time returns one point.  ``domain`` and
-    ``times`` are absolute (``origin`` added), ``knots`` relative.  The control points
-    and knots are read-only copies of the arrays given.
+    Attributes
+    ----------
+    manifold : Manifold
+        Where the curve lives.
+    control_points : ndarray, shape ``(n_segments, degree + 1, *point_shape)``
+        The control points (read-only).
+    knots : ndarray, shape ``(n_segments + 1,)``
+        The knots relative to ``origin`` (read-only).
+    origin : float
+        Where time starts.
+    degree : int
+        Degree ``K`` of every segment.
+    n_segments : int
+        Number of segments.
+    domain : tuple of float
+        :math:`[t_0, t_n]` in absolute time.
+    time_axis : TimeAxis or None
+        Set on a curve fitted to dates/times: their origin and unit
+        (:class:`TimeAxis`); the curve then also takes dates/times.
+
+    Raises
+    ------
+    TypeError
+        For control points or knots that are not real numbers.
+    ValueError
+        For control points of the wrong shape or off the manifold, consecutive
+        segments that do not share their junction point, knots that are not strictly
+        increasing or not ``n_segments + 1`` long, or an ``origin`` that is not one
+        finite number.
+
+    See Also
+    --------
+    fit : Fit a C¹ curve of this kind to data.
+
+    Examples
+    --------
+    One cubic segment in the plane, evaluated, differentiated and sampled:
+
+    >>> import numpy as np, casteljau
+    >>> plane = casteljau.Euclidean(2)
+    >>> curve = casteljau.BezierCurve(plane, [[[0, 0], [1, 1], [2, 1], [3, 0]]])
+    >>> curve
+    BezierCurve(Euclidean(2), degree=3, n_segments=1, domain=(0.0, 1.0))
+    >>> curve(0.5)
+    array([1.5 , 0.75])
+    >>> curve.derivative(0.5)
+    array([3., 0.])
+    >>> curve([0.0, 1.0])
+    array([[0., 0.],
+           [3., 0.]])
+
+    On the sphere, control points spaced evenly along the equator give the
+    geodesic, at constant speed; here on the knots ``[0, 2]``:
+
+    >>> angles = np.deg2rad([0, 30, 60, 90])
+    >>> control = np.stack([np.cos(angles), np.sin(angles), np.zeros(4)], axis=-1)
+    >>> arc = casteljau.BezierCurve(casteljau.Sphere(2), control[None], knots=[0, 2])
+    >>> np.round(arc(1.0), 4)
+    array([0.7071, 0.7071, 0.    ])
+    >>> round(float(arc.speed(1.0)), 6), round(arc.arc_length(), 6)  # π/4 and π/2
+    (0.785398, 1.570796)
+    >>> times, points = arc.sample(5)
+    >>> times
+    array([0. , 0.5, 1. , 1.5, 2. ])
     """
 
     def __init__(
@@ -336,13 +455,43 @@ class BezierCurve(TimedCurve):
         returned representative on the Grassmannian).  At an interior knot the
         right segment is used; C¹ curves give the same vector from both sides.
         The unit is manifold distance per unit of ``t``.  Shape as for ``curve(t)``.
+
+        Parameters
+        ----------
+        t : float or array_like
+            Times in the domain, as for calling the curve.
+        extrapolate : bool
+            Allow times outside the domain.
+
+        Returns
+        -------
+        ndarray
+            Tangent vectors, shape as for ``curve(t)``.
+
+        Raises
+        ------
+        ValueError
+            For a time outside the domain (without ``extrapolate``), NaN or inf.
         """
         t, scalar = self._local_times(t, extrapolate)
         velocity = self._point_and_velocity(t)[1]
         return velocity[0] if scalar else velocity
 
     def speed(self, t: ArrayLike, extrapolate: bool = False) -> Array:
-        r"""Speed :math:`\|\mathbf B'(t)\|_{\mathbf B(t)}` (distance per unit of ``t``)."""
+        r"""Speed :math:`\|\mathbf B'(t)\|_{\mathbf B(t)}` (distance per unit of ``t``).
+
+        Parameters
+        ----------
+        t : float or array_like
+            Times in the domain, as for calling the curve.
+        extrapolate : bool
+            Allow times outside the domain.
+
+        Returns
+        -------
+        float or ndarray
+            The Riemannian norm of :meth:`derivative`, one per time.
+        """
         t, scalar = self._local_times(t, extrapolate)
         points, velocity = self._point_and_velocity(t)
         speed = self.manifold.norm(points, velocity)
@@ -365,6 +514,22 @@ class BezierCurve(TimedCurve):
         analytic inside a segment, except where the velocity nearly vanishes (a cusp:
         a kink of the norm), which the halving resolves.  Signed: swapping ``t0`` and
         ``t1`` flips the sign.
+
+        Parameters
+        ----------
+        t0, t1 : float or datetime, optional
+            Ends of the interval; default the ends of the domain.
+        samples : int
+            Gauss–Legendre nodes per piece.
+        rtol : float
+            Relative tolerance of the length.
+        extrapolate : bool
+            Allow ends outside the domain.
+
+        Returns
+        -------
+        float
+            The length, in units of the manifold's distance.
         """
         lo, hi = self.domain
         ends = [

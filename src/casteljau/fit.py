@@ -50,9 +50,26 @@ def fit(
 ) -> FitResult:
     r"""Fit a C¹ composite Bézier curve to manifold-valued data.
 
-    Minimises :math:`F(\mathbf b) = A(\mathbf b) + \frac\lambda2\sum_i w_i d(\mathbf B(t_i), d_i)^2`
-    (paper, eq. (22); see :mod:`casteljau.objective` for :math:`A`) over the free
-    control points of the curve, by a Riemannian solver on their product manifold.
+    Minimises the paper's objective (eq. (22)) over the free control points
+    :math:`\mathbf b` of the curve, by a Riemannian solver on their product manifold:
+
+    .. math::
+
+        F(\mathbf b) = A(\mathbf b)
+            + \frac\lambda2 \sum_{i} w_i\, d\bigl(\mathbf B(t_i), d_i\bigr)^2,
+
+    where :math:`A` is the discrete mean squared acceleration of the curve
+    (:func:`acceleration`; :math:`A \approx \tfrac14\int\|\ddot{\mathbf B}\|^2\,dt`),
+    :math:`d` the Riemannian distance and :math:`w_i` the data weights (default 1).
+    A large λ follows the data closely, a small one gives a curve close to a
+    geodesic; ``lam=numpy.inf`` interpolates.  Since :math:`A` scales as time⁻³ and
+    the data term does not, λ has units of time⁻³: the same data with times in
+    other units need another λ.  The default, ``lam="gcv"``, chooses λ by
+    generalised cross-validation and does not depend on the unit.
+
+    On :math:`\mathbb R^n` (:class:`Euclidean`) with the default discretisation the
+    optimum is the natural cubic smoothing spline of
+    ``scipy.interpolate.make_smoothing_spline`` with ``lam = 1/(2λ)``.
 
     Parameters
     ----------
@@ -95,7 +112,7 @@ def fit(
         Absil (:func:`casteljau.blended.blended_fit`; needs the knots at the data
         times and every data point off the others' cut locus); default
         :meth:`FittingProblem.initial_point`.
-    knots, segments, weights, panels :
+    knots, segments, weights, panels : array_like or int, optional
         Segment boundaries, or their number (equally spaced), per-point data weights,
         and panels per segment of the default discretisation; see
         :class:`FittingProblem` (default knots: every distinct data time).
@@ -107,7 +124,7 @@ def fit(
         ``"s"``, ``"D"``, ...).
     scalar_first : bool
         Quaternion data in ``(w, x, y, z)`` order instead of scipy's ``(x, y, z, w)``.
-    folds, random_state :
+    folds, random_state : int, optional
         For ``lam="cv"``: ``folds=k`` for k-fold instead of leave-one-out
         cross-validation, and the seed of the folds' (deterministic) draw.
     **solver_options :
@@ -119,6 +136,68 @@ def fit(
     Returns
     -------
     FitResult
+        The fitted curve (``result.curve``, callable at times), the optimal free
+        control points, the cost :math:`F` and its parts :math:`A` and the data term,
+        the λ used (the chosen one for ``"gcv"`` / ``"cv"``), and the solver's record
+        (``converged``, ``reason``, ``iterations``, ``history``).
+
+    Raises
+    ------
+    TypeError
+        For an argument of the wrong kind: ``manifold`` not a manifold instance (a
+        class, say), complex or string ``data`` or ``t``, a scipy ``Rotation`` as data
+        of a manifold other than ``Rotations(3)``, ``lam`` neither a number nor a
+        string, a ``callback`` that is not callable, or an unknown keyword (the
+        message names the closest valid one).
+    ValueError
+        For a value of the right kind that is out of range: ``data`` of the wrong
+        shape, with NaN or inf, off the manifold or fewer than 2 points; ``t`` of
+        another length than ``data``, not increasing, or all equal; equal times with
+        interpolation; ``lam`` negative, NaN, an unknown name, or so large that the
+        acceleration is lost to rounding; ``degree < 2``; ``samples`` too few for the
+        segments; ``knots`` not increasing or not covering the data times, or both
+        ``knots`` and ``segments``; negative or all-zero ``weights``; an ``init`` of
+        another shape, knots or degree; an unknown ``solver`` or solver option; a
+        date/time in ``t`` that cannot be read.
+
+    See Also
+    --------
+    interpolate : The same with ``lam=numpy.inf``.
+    fit_path : Fits for many λ, warm-started along the path.
+    fit_many : One fit per track, for many tracks.
+    FittingProblem : The objective and its gradient, for own solvers.
+
+    Examples
+    --------
+    The paper's Table 1 data on the sphere, with the paper's discretisation
+    (``samples=101``) and λ = 10:
+
+    >>> import numpy as np, casteljau
+    >>> S2 = casteljau.Sphere(2)
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> result = casteljau.fit(S2, data, lam=10.0, samples=101)
+    >>> result.converged
+    True
+    >>> round(result.cost, 4), round(result.acceleration, 4), round(result.data_term, 4)
+    (2.6497, 1.6592, 0.9905)
+    >>> result.curve
+    BezierCurve(Sphere(2), degree=3, n_segments=3, domain=(0.0, 3.0))
+
+    The curve is callable at times in its domain and stays on the sphere:
+
+    >>> points = result.curve([0.5, 1.5, 2.5])
+    >>> points.shape
+    (3, 3)
+    >>> bool(np.allclose(np.linalg.norm(points, axis=1), 1.0))
+    True
+
+    Without ``lam``, λ is chosen by generalised cross-validation:
+
+    >>> auto = casteljau.fit(S2, data)
+    >>> auto.lam_search.method, auto.converged
+    ('gcv', True)
+    >>> auto.lam > 0
+    True
     """
     check_keywords(solver_options, fit, solver_option_names(), hints={"method": "solver"})
     check_callback(solver_options.get("callback"))
@@ -171,10 +250,70 @@ def interpolate(
     init: BezierCurve | FitResult | ArrayLike | None = None,
     **options: Any,
 ) -> FitResult:
-    r"""The C¹ composite Bézier curve through the data with least discrete acceleration.
+    r"""Interpolate: the C¹ composite Bézier curve through the data with least acceleration.
 
-    Minimises :math:`A(\mathbf b)` subject to :math:`\mathbf B(t_i) = d_i`
-    (paper, eq. (23)): :func:`fit` with ``lam = numpy.inf``.
+    Minimises the discrete mean squared acceleration subject to passing through
+    every data point (paper, eq. (23)),
+
+    .. math::
+
+        \min_{\mathbf b}\; A(\mathbf b)
+        \quad\text{subject to}\quad \mathbf B(t_i) = d_i, \quad i = 0, \dots, m-1:
+
+    :func:`fit` with ``lam = numpy.inf``.  The junctions of the segments are the data
+    points (the knots are the data times) and only the inner control points are free.
+    On :math:`\mathbb R^n` with the default discretisation the result is the natural
+    cubic interpolating spline.
+
+    Parameters
+    ----------
+    manifold : Manifold
+        Where the data live, e.g. ``casteljau.Sphere(2)``.
+    data : array_like, shape ``(m, *point_shape)``
+        Data points, at least 2 (on ``Rotations(3)`` also a scipy ``Rotation`` or
+        quaternions, as for :func:`fit`).
+    t : array_like, shape ``(m,)``, optional
+        Strictly increasing times (numbers or dates/times); default ``0, …, m-1``.
+    degree : int
+        Degree of every Bézier segment (≥ 2); 3 = cubic.
+    samples : int, optional
+        The paper's equispaced discretisation with ``N`` samples; default: Gauss
+        stencils in every segment (see :func:`fit`).
+    init : BezierCurve, FitResult, array or str, optional
+        Start of the solver, as for :func:`fit`.
+    **options
+        Any other keyword of :func:`fit` except ``lam`` (``solver``, ``time_unit``,
+        solver options, ...).
+
+    Returns
+    -------
+    FitResult
+        As for :func:`fit`, with ``lam = inf`` and ``data_term = 0``.
+
+    Raises
+    ------
+    TypeError
+        As for :func:`fit` (also for ``lam`` passed here).
+    ValueError
+        As for :func:`fit`; also for two data points at the same time (a curve cannot
+        pass through both), and for ``knots`` or ``segments`` that do not put a data
+        point on every knot.
+
+    See Also
+    --------
+    fit : The same with a finite λ (or one chosen by cross-validation).
+
+    Examples
+    --------
+    The paper's Table 1 interpolation on the sphere (:math:`A = 4.1339`):
+
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> result = casteljau.interpolate(casteljau.Sphere(2), data, samples=101)
+    >>> round(result.acceleration, 4), result.data_term
+    (4.1339, 0.0)
+    >>> bool(np.allclose(result.curve([0, 1, 2, 3]), data))
+    True
     """
     return fit(manifold, data, t, lam=np.inf, degree=degree, samples=samples, init=init, **options)
 

@@ -198,7 +198,7 @@ def natural_spline_leverages(knots: Array, weights: Array, lam: float) -> Array:
 
 
 class NaturalSplineLeverages:
-    """:func:`natural_spline_leverages` of one set of knots and weights, at any λ: the parts
+    r""":func:`natural_spline_leverages` of one set of knots and weights, at any λ: the parts
     that do not depend on λ (``R``, :math:`Q^\top W^{-1} Q`, the rows of ``Q``) computed once,
     as a λ search evaluates many."""
 
@@ -267,6 +267,46 @@ def influence_trace(problem, lam: float | None = None) -> float:
 
     ``lam`` defaults to ``problem.lam``.  On ℝⁿ with knots at the data it is the trace of
     the influence matrix of the natural cubic smoothing spline (the effective degrees of
-    freedom, per coordinate), exactly.
+    freedom, per coordinate), exactly:
+
+    .. math::
+
+        S(\lambda) = \lambda\,E\,H(\lambda)^{-1}E^\top W, \qquad
+        H(\lambda) = H_A + \lambda E^\top W E,
+
+    with :math:`H_A` the Hessian of the acceleration, :math:`E` the curve at the data
+    times and :math:`W` the diagonal of the weights.  It rises from 2 (a straight
+    line, as λ → 0) to the number of distinct data times (interpolation, λ → ∞); GCV
+    uses it (:class:`LamSearch`).  On a manifold it is the trace of the problem
+    linearised with the curvature terms dropped, and depends on the times, knots,
+    degree, discretisation, weights and λ, not on the data.
+
+    Parameters
+    ----------
+    problem : FittingProblem
+        The problem (a finite λ unless ``lam`` is given).
+    lam : float, optional
+        λ; default ``problem.lam``.
+
+    Returns
+    -------
+    float
+        :math:`\operatorname{tr}S(\lambda)`.
+
+    See Also
+    --------
+    LamSearch : The automatic choice of λ that uses it.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> t = np.linspace(0, 1, 12)
+    >>> problem = casteljau.FittingProblem(casteljau.Euclidean(1), np.sin(6 * t)[:, None], t)
+    >>> round(casteljau.influence_trace(problem, lam=1e-8), 3)  # a straight line
+    2.0
+    >>> round(casteljau.influence_trace(problem, lam=1e8), 3)  # through all 12 points
+    12.0
+    >>> 2 < casteljau.influence_trace(problem, lam=100.0) < 12
+    True
     """
     return Influence(problem.flat_model).trace(problem.lam if lam is None else float(lam))

@@ -241,6 +241,54 @@ def save(obj: Any, path: str | os.PathLike) -> Path:
     The format follows the extension: ``.npz`` (binary) or ``.json`` (text).  See the
     module docstring for the contents.  Returns the path.  The file is replaced
     atomically; on error nothing is written.
+
+    The file records the manifold, the control points, the knots and their origin,
+    the time axis (for curves fitted to dates/times) and, for a fit result, its
+    summary (λ, cost, acceleration, data term, solver outcome, options), all floats
+    exactly: a loaded curve evaluates bit-identically.  The problem and the solver's
+    history are not saved.
+
+    Parameters
+    ----------
+    obj : BezierCurve, FitResult or mapping
+        What to save; a mapping's keys (strings or integers) name its curves.
+    path : str or os.PathLike
+        The file, ending in ``.npz`` or ``.json``.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        For another extension, or a manifold whose arguments cannot be recorded.
+    TypeError
+        For an object that is neither a curve nor a result (nor a mapping of them),
+        or a name that is neither a string nor an integer.
+    FileNotFoundError
+        For a folder that does not exist.
+
+    See Also
+    --------
+    load : Reads the file back.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> result = casteljau.fit(casteljau.Sphere(2), data, lam=10.0, samples=101)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = casteljau.save(result, pathlib.Path(folder) / "fit.json")
+    ...     loaded = casteljau.load(path)
+    >>> path.name
+    'fit.json'
+    >>> loaded.lam, round(loaded.cost, 4), loaded.converged
+    (10.0, 2.6497, True)
+    >>> bool(np.array_equal(loaded(1.5), result.curve(1.5)))  # bit-identical
+    True
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -391,6 +439,49 @@ def load(path: str | os.PathLike, summary: bool = False) -> Any:
     A file that is not a casteljau file, is corrupt (also: a JSON key twice, nesting
     too deep to parse), comes from a newer format version or names an unknown manifold
     raises ``ValueError`` naming the file and saying so.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ``.npz`` or ``.json`` file written by :func:`save`.
+    summary : bool
+        Return ``(curve, summary)`` pairs instead (the older interface).
+
+    Returns
+    -------
+    SavedResult, BezierCurve or dict
+        What was saved, as described above.
+
+    Raises
+    ------
+    ValueError
+        For a file that is not a casteljau file or is corrupt, of a newer format
+        version, naming an unknown manifold, or with another extension (a subclass,
+        ``FileFormatError``, for the file's contents).
+    FileNotFoundError
+        For a file that does not exist.
+
+    See Also
+    --------
+    save : Writes the file.
+    SavedResult : What a saved fit result becomes.
+
+    Examples
+    --------
+    A curve and a result saved together, read back as a dict:
+
+    >>> import tempfile, pathlib
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> result = casteljau.fit(casteljau.Sphere(2), data, lam=10.0, samples=101)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = pathlib.Path(folder) / "curves.npz"
+    ...     _ = casteljau.save({"fit": result, "curve": result.curve}, path)
+    ...     both = casteljau.load(path)
+    >>> {name: type(item).__name__ for name, item in both.items()}
+    {'fit': 'SavedResult', 'curve': 'BezierCurve'}
+    >>> both["fit"].options["samples"], both["curve"].knots
+    (101, array([0., 1., 2., 3.]))
     """
     path = Path(path)
     try:

@@ -125,7 +125,24 @@ def check_lam_choice(lam: str) -> str:
 
 @dataclass
 class LamSearch:
-    """The search behind an automatic λ (``FitResult.lam_search``).
+    r"""The search behind an automatic λ (``FitResult.lam_search``).
+
+    ``fit(..., lam="gcv")`` (the default) or ``lam="cv"`` chooses λ by minimising a
+    criterion over λ on the flat model of the problem, R's ``smooth.spline``
+    definitions: with the residuals :math:`r_i = d(B_\lambda(t_i), d_i)`,
+    :math:`W = \sum_i w_i`, :math:`m_+` the number of points of positive weight and the
+    leverages :math:`s_i` of the influence matrix :math:`S(\lambda)`,
+
+    .. math::
+
+        \operatorname{GCV}(\lambda) = \frac{\sum_i w_i r_i^2 / W}
+            {\bigl(1 - \operatorname{tr}S(\lambda)/m_+\bigr)^2},
+        \qquad
+        \operatorname{CV}(\lambda) = \frac1W\sum_i w_i\Bigl(\frac{r_i}{1 - s_i}\Bigr)^2
+
+    (see :mod:`casteljau.lam_search` for the search and k-fold CV).  Both are exact on
+    :math:`\mathbb R^n`; the choice does not depend on the unit of time (λ itself
+    scales as time⁻³).
 
     Attributes
     ----------
@@ -151,6 +168,34 @@ class LamSearch:
         Seconds spent choosing λ, the fits included.
     folds : int or None
         Folds of k-fold CV (``None``: leave-one-out, or GCV).
+
+    See Also
+    --------
+    fit : ``lam="gcv"`` or ``"cv"``.
+    influence_trace : :math:`\operatorname{tr}S(\lambda)` of a problem.
+
+    Examples
+    --------
+    Noisy samples of a sine on the line; GCV chooses λ, and with the times in other
+    units (here × 24) it chooses the same curve, λ scaled by :math:`24^{-3}`:
+
+    >>> import numpy as np, casteljau
+    >>> rng = np.random.default_rng(1)
+    >>> t = np.linspace(0, 1, 25)
+    >>> y = np.sin(2 * np.pi * t) + 0.3 * rng.standard_normal(25)
+    >>> result = casteljau.fit(casteljau.Euclidean(1), y[:, None], t)
+    >>> search = result.lam_search
+    >>> search.method, search.folds
+    ('gcv', None)
+    >>> bool(search.bounds[0] < result.lam < search.bounds[1])
+    True
+    >>> bool(np.isclose(search.score, search.scores.min()))  # the best λ tried
+    True
+    >>> hours = casteljau.fit(casteljau.Euclidean(1), y[:, None], 24 * t)
+    >>> round(hours.lam / result.lam * 24**3, 6)
+    1.0
+    >>> bool(np.allclose(hours.curve(24 * t), result.curve(t)))
+    True
     """
 
     method: str

@@ -87,9 +87,51 @@ def acceleration(
     By default second differences at Gauss nodes inside every segment of the curve
     (:meth:`~casteljau.discretisation.AccelerationRule.per_segment`, ``panels`` per segment);
     with ``samples=N`` the paper's eq. (7),
-    :math:`A = \sum_{j=1}^{N-2} d(\operatorname{mid}(B(s_{j-1}), B(s_{j+1})), B(s_j))^2/\Delta s^3`
-    at ``N`` equispaced times over the curve's domain, without the factor 2 of eq. (6)
-    (see :mod:`casteljau.discretisation`).
+
+    .. math::
+
+        A = \frac{1}{\Delta s^3} \sum_{j=1}^{N-2}
+            d\bigl(\operatorname{mid}(B(s_{j-1}), B(s_{j+1})),\, B(s_j)\bigr)^2,
+        \qquad s_j = t_0 + j\Delta s,\quad \Delta s = \frac{t_n - t_0}{N - 1},
+
+    at ``N`` equispaced times over the curve's domain (ends included), with
+    :math:`\operatorname{mid}` the geodesic midpoint, without the factor 2 of eq. (6)
+    (see :mod:`casteljau.discretisation`).  Both rules approximate
+    :math:`\tfrac14\int_{t_0}^{t_n} \|\nabla_t \dot B\|^2\,dt`; the default one is exact
+    on :math:`\mathbb R^n` for degree ≤ 3.  The unit is distance² / time³.
+
+    Parameters
+    ----------
+    curve : BezierCurve
+        The curve (any, not only a C¹ one).
+    samples : int, optional
+        ``N ≥ 3`` for the paper's equispaced rule; default: Gauss stencils per segment.
+    panels : int, optional
+        Panels per segment of the default rule (default 1); not with ``samples``.
+
+    Returns
+    -------
+    float
+        The discrete acceleration :math:`A`.
+
+    Raises
+    ------
+    TypeError
+        For ``samples`` or ``panels`` that are not integers.
+    ValueError
+        For ``samples < 3``, ``panels < 1``, or both given.
+
+    Examples
+    --------
+    On the line, :math:`B(u) = u^3` on [0, 1] has :math:`\tfrac14\int_0^1 (6u)^2\,du = 3`;
+    the default rule gives it exactly, the paper's grid approximately:
+
+    >>> import casteljau
+    >>> cubic = casteljau.BezierCurve(casteljau.Euclidean(1), [[[0.0], [0.0], [0.0], [1.0]]])
+    >>> round(casteljau.acceleration(cubic), 10)
+    3.0
+    >>> round(casteljau.acceleration(cubic, samples=101), 5)
+    2.95515
     """
     if samples is not None:
         samples = check_count("samples", samples, 3)
@@ -100,6 +142,25 @@ def acceleration(
 
 class FittingProblem:
     r"""The variational model of the paper on the free control points of a C¹ curve.
+
+    The cost, its parts and its Riemannian gradient as functions of the free control
+    points ``x`` (paper, eqs. (21)–(22)); :func:`fit` builds one and hands it to
+    :func:`minimize`, and it can be built by hand to evaluate the objective or to
+    run another solver.  The cost is
+
+    .. math::
+
+        F(\mathbf b) = A(\mathbf b)
+            + \frac\lambda2 \sum_{i=0}^{m-1} w_i\, d\bigl(\mathbf B(t_i), d_i\bigr)^2
+
+    (:func:`acceleration` for :math:`A`), with :math:`\mathbf B` the C¹ composite
+    Bézier curve of the free points: :math:`(p_0, b^0_1, \dots, b^0_{K-1}, p_1, \dots,
+    p_n)`, :math:`M = n(K-1) + 2` points for fitting, the :math:`n(K-2) + 1` inner ones
+    for interpolation (the junctions :math:`p_i` are then the data); the first inner
+    point after every junction follows from the C¹ condition
+    :math:`b_i^+ = g(1 + h_i/h_{i-1};\, b_i^-, p_i)` (eq. (15)).  The gradient is exact:
+    reverse mode through the De Casteljau trees with the adjoint Jacobi fields of
+    every geodesic (paper, sections 3–4).
 
     Parameters
     ----------
@@ -137,6 +198,49 @@ class FittingProblem:
         :math:`\tfrac14\int\|\nabla_t\dot B\|^2` on a curved manifold (second order);
         on ℝⁿ cubics are exact with one.
 
+    Attributes
+    ----------
+    manifold : Power
+        The manifold of the free points, :math:`\mathcal M^{n_{free}}`.
+    base : Manifold
+        The manifold of the data.
+    data, t, weights : ndarray
+        What the objective fits (points at repeated times merged); read-only.
+    input_data, input_t, input_weights, input_index : ndarray
+        The input as given, and the row of ``data`` of each input point.
+    lam : float
+        λ (``inf`` for interpolation).
+    degree : int
+        Degree of every segment.
+    samples : int or None
+        ``N`` of the paper's grid, or ``None`` for the default rule.
+    knots : ndarray
+        The knots, in the times given.
+    origin : float
+        ``knots[0]``; the computation uses times shifted by it.
+    interpolation : bool
+        Whether λ = ∞.
+    layout : C1Layout
+        Which free point is which control point (``layout.n_free`` of them).
+
+    Raises
+    ------
+    TypeError
+        For arguments of the wrong kind (as for :func:`fit`).
+    ValueError
+        For data of the wrong shape, off the manifold or not finite; times that are
+        not increasing or of the wrong length; a negative or too large λ; equal times
+        with interpolation; ``degree < 2``; too few ``samples``; ``samples`` and
+        ``panels`` together; knots not covering the data, or both ``knots`` and
+        ``segments``; bad ``weights``.
+
+    See Also
+    --------
+    fit : Builds the problem and solves it.
+    minimize : The solvers.
+
+    Notes
+    -----
     Repeated times: with the default knots, points that share a time are merged
     into their weighted Riemannian mean with the weights summed
     (:func:`~casteljau.knots.merge_repeated`, as R's ``smooth.spline``); with
@@ -158,6 +262,25 @@ class FittingProblem:
     The point of the optimisation is the array ``x`` of shape
     ``(n_free, *point_shape)`` of free control points (:class:`C1Layout`), a point
     of :attr:`manifold` (the power manifold :math:`\mathcal M^{n_{free}}`).
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> problem = casteljau.FittingProblem(casteljau.Sphere(2), data, lam=10.0, samples=101)
+    >>> problem.manifold  # 3 segments of degree 3: 3·2 + 2 free points
+    Power(Sphere(2), 8)
+    >>> x0 = problem.initial_point()
+    >>> problem.gradient(x0).shape
+    (8, 3)
+    >>> A, D = problem.parts(x0)
+    >>> bool(np.isclose(problem.cost(x0), A + D))
+    True
+    >>> solved = casteljau.minimize(problem, x0)
+    >>> round(solved.cost, 4)
+    2.6497
+    >>> problem.curve(solved.x)
+    BezierCurve(Sphere(2), degree=3, n_segments=3, domain=(0.0, 3.0))
     """
 
     def __init__(
@@ -461,7 +584,18 @@ class FittingProblem:
         return self.layout.control_points(self.base, np.asarray(x, dtype=float), self.junction_data)
 
     def curve(self, x: ArrayLike) -> BezierCurve:
-        """The C¹ composite Bézier curve of the free points ``x``."""
+        """The C¹ composite Bézier curve of the free points ``x``.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_free, *point_shape)``
+            Free control points, a point of :attr:`manifold`.
+
+        Returns
+        -------
+        BezierCurve
+            The curve, on the problem's knots (with its ``origin``).
+        """
         return BezierCurve(self.base, self.control_points(x), self.layout.knots, origin=self.origin)
 
     def from_curve(self, curve: BezierCurve, atol: float = 1e-8) -> Array:
@@ -611,7 +745,25 @@ class FittingProblem:
         return check_free_points(self.manifold, x, "x")
 
     def parts(self, x: ArrayLike) -> tuple[float, float]:
-        """``(A, data_term)`` at the free points ``x``."""
+        """``(A, data_term)`` at the free points ``x``.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_free, *point_shape)``
+            Free control points, a point of :attr:`manifold`.
+
+        Returns
+        -------
+        acceleration : float
+            The discrete acceleration :math:`A`.
+        data_term : float
+            :math:`\\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2` (0 for interpolation).
+
+        Raises
+        ------
+        ValueError
+            For ``x`` of the wrong shape or off the manifold.
+        """
         return self._parts_unchecked(self._check_x(x))
 
     def _parts_unchecked(self, x: ArrayLike) -> tuple[float, float]:
@@ -677,7 +829,23 @@ class FittingProblem:
         return delta**2 * floor
 
     def cost(self, x: ArrayLike) -> float:
-        """The objective :math:`F = A + \\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2`."""
+        """The objective :math:`F = A + \\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2`.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_free, *point_shape)``
+            Free control points, a point of :attr:`manifold`.
+
+        Returns
+        -------
+        float
+            :math:`F` at ``x``.
+
+        Raises
+        ------
+        ValueError
+            For ``x`` of the wrong shape or off the manifold.
+        """
         return self._cost_unchecked(self._check_x(x))
 
     def _cost_unchecked(self, x: ArrayLike) -> float:
@@ -685,7 +853,26 @@ class FittingProblem:
         return acc + data_term
 
     def cost_and_gradient(self, x: ArrayLike) -> tuple[float, Array]:
-        """Cost and Riemannian gradient (one tangent vector per free point), in one pass."""
+        """Cost and Riemannian gradient (one tangent vector per free point), in one pass.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_free, *point_shape)``
+            Free control points, a point of :attr:`manifold`.
+
+        Returns
+        -------
+        cost : float
+            :meth:`cost` at ``x``.
+        gradient : ndarray
+            :meth:`gradient` at ``x``.
+
+        Raises
+        ------
+        ValueError
+            For ``x`` of the wrong shape or off the manifold, or a gradient that is not
+            finite.
+        """
         return self._cost_and_gradient_unchecked(self._check_x(x))
 
     def _cost_and_gradient_unchecked(self, x: ArrayLike) -> tuple[float, Array]:
@@ -742,7 +929,18 @@ class FittingProblem:
 
     def residuals(self, x: ArrayLike) -> Array:
         """Distances :math:`d(B(t_i), d_i)` of every input point (:attr:`input_data`) to the
-        curve of the free points ``x``: points merged at a repeated time each keep their own."""
+        curve of the free points ``x``: points merged at a repeated time each keep their own.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_free, *point_shape)``
+            Free control points, a point of :attr:`manifold`.
+
+        Returns
+        -------
+        ndarray, shape ``(len(input_data),)``
+            The distances.
+        """
         if self.interpolation:
             return np.zeros(len(self.input_data))
         return self._residuals_unchecked(self._check_x(x))
@@ -761,7 +959,24 @@ class FittingProblem:
         return self.base.dist(at[self.input_index], self.input_data)
 
     def gradient(self, x: ArrayLike) -> Array:
-        """Riemannian gradient of :meth:`cost`, shaped like ``x``."""
+        """Riemannian gradient of :meth:`cost`, shaped like ``x``.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(n_free, *point_shape)``
+            Free control points, a point of :attr:`manifold`.
+
+        Returns
+        -------
+        ndarray
+            One tangent vector per free point, in the manifold's representation.
+
+        Raises
+        ------
+        ValueError
+            For ``x`` of the wrong shape or off the manifold, or a gradient that is not
+            finite.
+        """
         return self._cost_and_gradient_unchecked(self._check_x(x))[1]
 
     def _gradient_unchecked(self, x: ArrayLike) -> Array:

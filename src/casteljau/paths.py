@@ -26,9 +26,14 @@ from .result import FitResult, solve
 class PathResult:
     """The fits of :func:`fit_path`, in the order of the λ given.
 
+    Returned by :func:`fit_path`: per λ, the fit and the parts of its cost,
+    :math:`F = A + \\tfrac\\lambda2\\sum_i w_i d(B(t_i), d_i)^2`, to plot the trade-off
+    between smoothness and closeness to the data.
+
     Attributes
     ----------
     results : list of FitResult
+        One fit per λ.
     lams, acceleration, data_term, cost : ndarray
         λ and, at each optimum, :math:`A`, the data term and :math:`F` (the trade-off of
         the paper's Fig. 9b).
@@ -36,6 +41,20 @@ class PathResult:
         Solver iterations per fit.
     time : float
         Seconds for the whole path.
+
+    See Also
+    --------
+    fit_path : Computes it.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> path = casteljau.fit_path(casteljau.Sphere(2), data, [1.0, 10.0], samples=101)
+    >>> [type(r).__name__ for r in path.results]
+    ['FitResult', 'FitResult']
+    >>> bool(np.allclose(path.cost, path.acceleration + path.data_term))
+    True
     """
 
     results: list[FitResult] = field(repr=False)
@@ -83,7 +102,7 @@ def fit_path(
     t: ArrayLike | None = None,
     **fit_kwargs: Any,
 ) -> PathResult:
-    r"""Fits for every λ of ``lams``, warm-started along the path.
+    r"""Fit the data for every λ of ``lams``, warm-started along the path.
 
     The λ are solved from the largest to the smallest (the large-λ optimum is close to the
     default start, and each smaller λ moves the curve a little further from the data);
@@ -91,10 +110,55 @@ def fit_path(
     stops by the same test as a cold fit (module docstring).  ``fit_kwargs`` are those of
     :func:`casteljau.fit` (``init`` is the start of the first, largest λ).
 
+    Every fit minimises :math:`F = A + \frac\lambda2\sum_i w_i d(B(t_i), d_i)^2` as in
+    :func:`fit`, with the same knots, degree and discretisation; a smaller λ gives a
+    smoother curve farther from the data (the paper's Fig. 9).
+
+    Parameters
+    ----------
+    manifold : Manifold
+        Where the data live.
+    data : array_like, shape ``(m, *point_shape)``
+        Data points.
+    lams : array_like
+        The λ, finite and ≥ 0, in any order.
+    t : array_like, shape ``(m,)``, optional
+        Data times, as for :func:`fit`.
+    **fit_kwargs
+        Keywords of :func:`fit` other than ``lam`` (``degree``, ``samples``, ``knots``,
+        ``weights``, ``solver``, solver options, ...).
+
     Returns
     -------
     PathResult
         ``results``, ``acceleration`` and ``data_term`` in the order of ``lams``.
+
+    Raises
+    ------
+    ValueError
+        For an empty ``lams``, a λ that is negative, NaN or infinite (use
+        :func:`interpolate` for λ = ∞), and whatever :func:`fit` refuses.
+    TypeError
+        As for :func:`fit`.
+
+    See Also
+    --------
+    fit : One λ.
+
+    Examples
+    --------
+    The paper's Table 1 data on the sphere at three λ (its λ = 10 row: acceleration
+    1.6592, cost 2.6497):
+
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> path = casteljau.fit_path(casteljau.Sphere(2), data, [0.1, 1.0, 10.0], samples=101)
+    >>> [round(float(a), 4) for a in path.acceleration]
+    [0.001, 0.0773, 1.6592]
+    >>> [round(float(f), 4) for f in path.cost]
+    [0.0668, 0.59, 2.6497]
+    >>> all(r.converged for r in path.results)
+    True
     """
     begin = time.perf_counter()
     values = np.asarray(lams, dtype=float).ravel()

@@ -102,7 +102,7 @@ def banded_cholesky(band: Array) -> Array:
 
 
 def banded_solve(factor: Array, b: Array) -> Array:
-    """:math:`(U^\top U)^{-1} b` for the factor ``U`` of :func:`banded_cholesky` (``pbtrs``)."""
+    r""":math:`(U^\top U)^{-1} b` for the factor ``U`` of :func:`banded_cholesky` (``pbtrs``)."""
     x, info = dpbtrs(factor, b, lower=0)
     if info != 0:
         raise LinAlgError(f"banded solve failed (LAPACK pbtrs info {info})")

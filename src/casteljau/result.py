@@ -18,7 +18,17 @@ from .solvers import SolverResult, minimize
 
 @dataclass
 class FitResult:
-    """The outcome of :func:`fit` / :func:`interpolate`.
+    """The outcome of :func:`fit` / :func:`interpolate`: the curve, its cost, the solver's record.
+
+    Returned, not built by hand.  ``cost`` is the objective of the paper's eq. (22),
+
+    .. math::
+
+        F = A + \\frac\\lambda2 \\sum_i w_i\\, d\\bigl(B(t_i), d_i\\bigr)^2,
+
+    split into ``acceleration`` (:math:`A`, see :func:`acceleration`) and
+    ``data_term``.  A result can be saved (:func:`save`) and used as the start of
+    another fit (``fit(..., init=result)``).
 
     Attributes
     ----------
@@ -51,6 +61,24 @@ class FitResult:
     lam_search : LamSearch or None
         For ``lam="gcv"`` / ``"cv"``: every λ tried and its score
         (:class:`casteljau.lam_search.LamSearch`).
+
+    See Also
+    --------
+    SavedResult : What :func:`load` returns for a saved result.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> result = casteljau.fit(casteljau.Sphere(2), data, lam=10.0, samples=101)
+    >>> result.converged, result.lam
+    (True, 10.0)
+    >>> bool(np.isclose(result.cost, result.acceleration + result.data_term))
+    True
+    >>> result.x.shape  # M = n(K-1) + 2 = 8 free control points on the sphere
+    (8, 3)
+    >>> result.history["cost"][0] > result.cost  # the solver went downhill
+    True
     """
 
     curve: BezierCurve
@@ -98,8 +126,9 @@ def solve(
 class SavedResult:
     """A fit result read back by :func:`casteljau.load` (from a saved :class:`FitResult`).
 
-    It holds what the file records: the curve, λ, the cost and its parts, the solver's
-    outcome and the fit's options; the problem and the solver's history are not saved.
+    Returned by :func:`load`, not built by hand.  It holds what the file records: the
+    curve, λ, the cost and its parts, the solver's outcome and the fit's options; the
+    problem and the solver's history are not saved.
     For backward compatibility (``load`` returned the bare curve before) it behaves as
     its curve where a curve is asked for: calling it evaluates the curve, and the
     curve's attributes (``knots``, ``control_points``, ``manifold``, ``derivative``,
@@ -121,6 +150,30 @@ class SavedResult:
         ``data_points``.
     summary : dict
         Everything the file's summary holds (what ``load(..., summary=True)`` returns).
+
+    See Also
+    --------
+    load : Returns it.
+    FitResult : What was saved.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> result = casteljau.interpolate(casteljau.Sphere(2), data, samples=101)
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = casteljau.save(result, pathlib.Path(folder) / "fit.npz")
+    ...     saved = casteljau.load(path)
+    >>> type(saved).__name__, saved.lam, saved.options["interpolation"]
+    ('SavedResult', inf, True)
+    >>> round(saved.acceleration, 4)
+    4.1339
+    >>> saved.domain, saved(0.0)  # read through to the curve
+    ((0.0, 3.0), array([0., 0., 1.]))
+    >>> refit = casteljau.fit(casteljau.Sphere(2), data, lam=10.0, samples=101, init=saved)
+    >>> round(refit.cost, 4)
+    2.6497
     """
 
     curve: BezierCurve

@@ -572,6 +572,52 @@ def read_results(directory: str | os.PathLike, columns: list[str] | None = None)
     more than once (refitted on ``resume``), the last row.  ``columns`` reads only
     those (``position`` and ``track_id`` are always read).  Temporary files of an
     interrupted run are ignored.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        The ``out`` directory of :func:`fit_many`.
+    columns : list of str, optional
+        The columns to read; default all.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per track, fitted or not (``ok``); empty for a directory without
+        results.
+
+    Raises
+    ------
+    ValueError
+        For a path that is not a directory, or a partition that cannot be read or
+        has other columns.
+    ImportError
+        Without pyarrow (or pandas).
+
+    See Also
+    --------
+    load_curves : The fitted curves of the directory.
+    curve_from_row : The curve of one row.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np, casteljau
+    >>> t = np.arange(5.0)
+    >>> tracks = [
+    ...     {"id": "a", "t": t, "data": casteljau.lonlat_to_sphere(2 * t, t)},
+    ...     {"id": "short", "t": t[:1], "data": casteljau.lonlat_to_sphere([0], [0])},
+    ... ]
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     out = pathlib.Path(folder) / "results"
+    ...     _ = casteljau.fit_many(
+    ...         casteljau.Sphere(2), tracks, lam=10.0, workers=1, progress=False, out=out
+    ...     )
+    ...     table = casteljau.read_results(out)
+    >>> table["track_id"].tolist(), table["ok"].tolist()
+    (['a', 'short'], [True, False])
+    >>> table["error"][1]
+    'data: need at least 2 data points, got 1'
     """
     pa, _ = _pyarrow()
     path = _check_directory(directory)
@@ -616,6 +662,47 @@ def curve_from_row(row: Mapping[str, Any], manifold: Manifold | None = None) -> 
     :mod:`casteljau.manifolds`), which must then have the row's ``repr``.  The curve's
     ``time_axis`` is restored, so that a curve fitted to dates/times evaluates at
     them.  An error record raises ``ValueError`` with its reason.
+
+    Parameters
+    ----------
+    row : mapping
+        A row of :func:`read_results` (``table.iloc[i]``, or a dict of its columns).
+    manifold : Manifold, optional
+        The manifold, instead of the one the row names.
+
+    Returns
+    -------
+    BezierCurve
+        The fitted curve; it evaluates bit-identically to the one fitted.
+
+    Raises
+    ------
+    ValueError
+        For an error record (with its reason), a manifold that the row cannot
+        rebuild, or a ``manifold`` other than the row's.
+
+    See Also
+    --------
+    read_results : The rows.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np, casteljau
+    >>> t = np.arange(5.0)
+    >>> tracks = [(t, casteljau.lonlat_to_sphere(2 * t, t))]
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     out = pathlib.Path(folder) / "results"
+    ...     results = casteljau.fit_many(
+    ...         casteljau.Sphere(2), tracks, lam=10.0, workers=1, progress=False,
+    ...         out=out, return_results=True,
+    ...     )
+    ...     row = casteljau.read_results(out).iloc[0]
+    >>> curve = casteljau.curve_from_row(row)
+    >>> curve
+    BezierCurve(Sphere(2), degree=3, n_segments=4, domain=(0.0, 4.0))
+    >>> bool(np.array_equal(curve(2.5), results[0].curve(2.5)))
+    True
     """
     track = _value(row, "track_id")
     if not bool(_value(row, "ok")):
@@ -652,6 +739,42 @@ def load_curves(
 
     Error records are left out (see :func:`read_results` for them); ``manifold`` as in
     :func:`curve_from_row`.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        The ``out`` directory of :func:`fit_many`.
+    manifold : Manifold, optional
+        As for :func:`curve_from_row`.
+
+    Returns
+    -------
+    dict of str to BezierCurve
+        The curves, by track id (as strings).
+
+    Raises
+    ------
+    ValueError
+        As for :func:`read_results` and :func:`curve_from_row`.
+    ImportError
+        Without pyarrow (or pandas).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np, casteljau
+    >>> t = np.arange(5.0)
+    >>> tracks = [(t, casteljau.lonlat_to_sphere(k + 2 * t, t)) for k in range(2)]
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     out = pathlib.Path(folder) / "results"
+    ...     _ = casteljau.fit_many(
+    ...         casteljau.Sphere(2), tracks, lam=10.0, workers=1, progress=False, out=out
+    ...     )
+    ...     curves = casteljau.load_curves(out)
+    >>> list(curves)
+    ['0', '1']
+    >>> curves["1"].domain
+    (0.0, 4.0)
     """
     frame = read_results(directory)
     frame = frame[frame["ok"].fillna(False).astype(bool)]

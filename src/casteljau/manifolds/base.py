@@ -45,6 +45,31 @@ def beta_weight(kappa: Array, s: ArrayLike) -> Array:
     (extrapolation, e.g. the C¹ map at ``t = 2``).  Small :math:`|K|` use the
     series :math:`s\,(1 - K (s^2 - 1)/6)`, so coincident points give the
     Euclidean weight ``s`` and never NaN.
+
+    Parameters
+    ----------
+    kappa : array_like
+        The eigenvalues :math:`K` (for the velocity of the whole geodesic).
+    s : float or array_like
+        The fractions, broadcast against ``kappa``.
+
+    Returns
+    -------
+    ndarray
+        :math:`\beta(K, s)`, broadcast shape.
+
+    See Also
+    --------
+    Manifold.adjoint_geodesic : Where the weights enter the gradient.
+
+    Examples
+    --------
+    Flat, positively curved (a quarter circle, :math:`K = (\pi/2)^2`) and negatively
+    curved directions, half-way:
+
+    >>> import numpy as np, casteljau
+    >>> casteljau.beta_weight(np.array([0.0, (np.pi / 2) ** 2, -1.0]), 0.5).round(6)
+    array([0.5     , 0.707107, 0.443409])
     """
     kappa = np.asarray(kappa, dtype=float)
     s = np.asarray(s, dtype=float)
@@ -69,11 +94,69 @@ def adjoint_with_tape(manifold: Manifold, x, y, t, w, tape: object) -> tuple[Arr
 
 
 class Manifold(ABC):
-    """A Riemannian manifold, batched over leading axes.
+    r"""A Riemannian manifold, batched over leading axes.
+
+    The interface every algorithm of the package is written against: points are
+    arrays of shape ``point_shape`` and tangent vectors arrays of the same shape (in
+    each manifold's representation), and every map is batched over leading axes (a
+    stack of points of shape ``(..., *point_shape)`` gives one result per point,
+    broadcast NumPy-style).  From the exponential and logarithmic maps and the metric
+    come the geodesic, the distance and the norm,
+
+    .. math::
+
+        g(t; x, y) = \exp_x\bigl(t\log_x y\bigr), \qquad
+        d(x, y) = \|\log_x y\|_x, \qquad \|v\|_x = \sqrt{\langle v, v\rangle_x},
+
+    :math:`g(0) = x`, :math:`g(1) = y`, any real ``t`` allowed (``t > 1`` extrapolates).
+    The adjoint differentials of the geodesic (the gradient of the fit, paper,
+    section 4.2) come from parallel transport and the Jacobi weights of the
+    curvature operator (:func:`beta_weight`).
 
     Subclasses set ``point_shape`` and ``dim`` and implement ``exp``, ``log``,
     ``inner``, ``transport_direction``, ``jacobi_scale``, ``check_point``,
     ``project``, ``to_tangent`` and ``random_point``.
+
+    Attributes
+    ----------
+    point_shape : tuple of int
+        Shape of one point (and of one tangent vector).
+    dim : int
+        Dimension of the manifold.
+    ndim : int
+        ``len(point_shape)``: the trailing axes a point occupies.
+    ambient_metric : float or None
+        ``c`` when the metric is ``c`` times the ambient inner product everywhere.
+
+    See Also
+    --------
+    Sphere, Euclidean, Rotations, SpecialEuclidean, SPD, Grassmann, Hyperbolic,
+    Product, Power : The manifolds provided.
+
+    Examples
+    --------
+    The maps of the sphere :math:`\mathbb S^2`, from the north pole to a point on
+    the equator, a quarter of a great circle away:
+
+    >>> import numpy as np, casteljau
+    >>> S2 = casteljau.Sphere(2)
+    >>> S2.point_shape, S2.dim
+    ((3,), 2)
+    >>> north, east = np.array([0, 0, 1.0]), np.array([1.0, 0, 0])
+    >>> v = S2.log(north, east)
+    >>> v
+    array([1.57079633, 0.        , 0.        ])
+    >>> bool(np.allclose(S2.exp(north, v), east))
+    True
+    >>> round(float(S2.dist(north, east)), 6)  # π/2
+    1.570796
+    >>> S2.geodesic(north, east, 0.5)
+    array([0.70710678, 0.        , 0.70710678])
+
+    Every map is batched: two points against one give two distances.
+
+    >>> S2.dist(np.array([north, east]), east)
+    array([1.57079633, 0.        ])
     """
 
     point_shape: tuple[int, ...]
@@ -87,15 +170,63 @@ class Manifold(ABC):
 
     @abstractmethod
     def exp(self, x: ArrayLike, v: ArrayLike) -> Array:
-        """Exponential map :math:`\\exp_x v`."""
+        """Exponential map :math:`\\exp_x v`.
+
+        The end point at time 1 of the geodesic that starts at ``x`` with velocity ``v``.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(..., *point_shape)``
+            Base points.
+        v : array_like, shape ``(..., *point_shape)``
+            Tangent vectors at ``x``.
+
+        Returns
+        -------
+        ndarray
+            Points, shape of ``x`` and ``v`` broadcast.
+        """
 
     @abstractmethod
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
-        """Logarithmic map :math:`\\log_x y`; raises ``ValueError`` where it is undefined."""
+        """Logarithmic map :math:`\\log_x y`; raises ``ValueError`` where it is undefined.
+
+        The inverse of :meth:`exp`: the initial velocity at ``x`` of the shortest
+        geodesic that reaches ``y`` at time 1, so that :math:`\\|\\log_x y\\|_x = d(x, y)`.
+
+        Parameters
+        ----------
+        x, y : array_like, shape ``(..., *point_shape)``
+            Points, broadcast against each other.
+
+        Returns
+        -------
+        ndarray
+            Tangent vectors at ``x``.
+
+        Raises
+        ------
+        ValueError
+            Where ``y`` is in the cut locus of ``x`` (antipodal points on the sphere, a
+            rotation by π on SO(n), ...): the shortest geodesic is not unique there.
+        """
 
     @abstractmethod
     def inner(self, x: ArrayLike, u: ArrayLike, v: ArrayLike) -> Array:
-        """Riemannian inner product :math:`\\langle u, v\\rangle_x`, one value per point."""
+        """Riemannian inner product :math:`\\langle u, v\\rangle_x`, one value per point.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(..., *point_shape)``
+            Base points.
+        u, v : array_like, shape ``(..., *point_shape)``
+            Tangent vectors at ``x``.
+
+        Returns
+        -------
+        ndarray
+            One inner product per point, shape ``(...)``.
+        """
 
     @abstractmethod
     def transport_direction(self, x: ArrayLike, v: ArrayLike, w: ArrayLike) -> Array:
@@ -113,19 +244,74 @@ class Manifold(ABC):
 
     @abstractmethod
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
-        """Return ``x`` as a float array, or raise ``ValueError`` saying why it is not a point."""
+        """Return ``x`` as a float array, or raise ``ValueError`` saying why it is not a point.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(..., *point_shape)``
+            Candidate points.
+        atol : float
+            Tolerance of the defining equations (unit norm, orthogonality, ...).
+
+        Returns
+        -------
+        ndarray
+            ``x`` as floats.
+
+        Raises
+        ------
+        ValueError
+            For the wrong trailing shape, NaN or inf, or a point off the manifold.
+        """
 
     @abstractmethod
     def project(self, x: ArrayLike) -> Array:
-        """The nearest point of the manifold to an ambient array."""
+        """The nearest point of the manifold to an ambient array.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(..., *point_shape)``
+            Arrays near the manifold.
+
+        Returns
+        -------
+        ndarray
+            Points of the manifold.
+        """
 
     @abstractmethod
     def to_tangent(self, x: ArrayLike, v: ArrayLike) -> Array:
-        """Orthogonal projection of an ambient array onto :math:`T_x\\mathcal M`."""
+        """Orthogonal projection of an ambient array onto :math:`T_x\\mathcal M`.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(..., *point_shape)``
+            Base points.
+        v : array_like, shape ``(..., *point_shape)``
+            Ambient arrays.
+
+        Returns
+        -------
+        ndarray
+            Tangent vectors at ``x``.
+        """
 
     @abstractmethod
     def random_point(self, rng: np.random.Generator, size: int | tuple[int, ...] = ()) -> Array:
-        """Random points, shape ``(*size, *point_shape)``."""
+        """Random points, shape ``(*size, *point_shape)``.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The source of randomness (``numpy.random.default_rng(seed)``).
+        size : int or tuple of int
+            Batch shape; default one point.
+
+        Returns
+        -------
+        ndarray
+            Points, shape ``(*size, *point_shape)``.
+        """
 
     # -- derived, written once -------------------------------------------------
 
@@ -145,15 +331,60 @@ class Manifold(ABC):
         return t.reshape(t.shape + (1,) * self.ndim)
 
     def norm(self, x: ArrayLike, v: ArrayLike) -> Array:
-        """Norm :math:`\\|v\\|_x`."""
+        """Norm :math:`\\|v\\|_x = \\sqrt{\\langle v, v\\rangle_x}`, one value per point.
+
+        Parameters
+        ----------
+        x : array_like, shape ``(..., *point_shape)``
+            Base points.
+        v : array_like, shape ``(..., *point_shape)``
+            Tangent vectors at ``x``.
+
+        Returns
+        -------
+        ndarray
+            Norms, shape ``(...)``.
+        """
         return np.sqrt(np.maximum(self.inner(x, v, v), 0.0))
 
     def dist(self, x: ArrayLike, y: ArrayLike) -> Array:
-        """Geodesic distance :math:`d(x, y) = \\|\\log_x y\\|_x`."""
+        """Geodesic distance :math:`d(x, y) = \\|\\log_x y\\|_x`.
+
+        Manifolds override it with a closed form that is accurate at small and large
+        distances and defined also where ``log`` is not (e.g. antipodal points).
+
+        Parameters
+        ----------
+        x, y : array_like, shape ``(..., *point_shape)``
+            Points, broadcast against each other.
+
+        Returns
+        -------
+        ndarray
+            Distances, shape ``(...)``.
+        """
         return self.norm(x, self.log(x, y))
 
     def geodesic(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> Array:
-        """Point :math:`g(t; x, y) = \\exp_x(t \\log_x y)`; ``t`` any real, broadcast per point."""
+        """Point :math:`g(t; x, y) = \\exp_x(t \\log_x y)`; ``t`` any real, broadcast per point.
+
+        Parameters
+        ----------
+        x, y : array_like, shape ``(..., *point_shape)``
+            Start and end points (:math:`g(0) = x`, :math:`g(1) = y`).
+        t : float or array_like, shape ``(...)``
+            Times; outside [0, 1] the geodesic is extended.
+
+        Returns
+        -------
+        ndarray
+            Points, shape ``(..., *point_shape)``.
+
+        Raises
+        ------
+        ValueError
+            Where ``log`` is undefined (``y`` in the cut locus of ``x``).
+        """
         return self.exp(x, self.expand(t) * self.log(x, y))
 
     def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, object]:
@@ -166,7 +397,23 @@ class Manifold(ABC):
         return self.geodesic(x, y, t), None
 
     def transport(self, x: ArrayLike, y: ArrayLike, w: ArrayLike) -> Array:
-        """Parallel transport of ``w`` from :math:`T_x` to :math:`T_y` along the geodesic."""
+        """Parallel transport of ``w`` from :math:`T_x` to :math:`T_y` along the geodesic.
+
+        An isometry :math:`T_x\\mathcal M \\to T_y\\mathcal M` along the shortest
+        geodesic from ``x`` to ``y``.
+
+        Parameters
+        ----------
+        x, y : array_like, shape ``(..., *point_shape)``
+            Start and end points.
+        w : array_like, shape ``(..., *point_shape)``
+            Tangent vectors at ``x``.
+
+        Returns
+        -------
+        ndarray
+            Tangent vectors at ``y``.
+        """
         return self.transport_direction(x, self.log(x, y), w)
 
     def vector_transport(
@@ -229,11 +476,11 @@ class Manifold(ABC):
         return np.full(shape, np.inf)
 
     def rounding_scale(self, x: ArrayLike) -> float:
-        """How far one rounding of the coordinates moves a point of the stack ``x``, at most,
-        in this manifold's distance and in units of the rounding ε.
+        r"""How far one rounding of the coordinates moves a point of the stack ``x``, at most.
 
-        The solvers' rounding floors start from it (:meth:`FittingProblem.cost_noise
-        <casteljau.FittingProblem.cost_noise>`).  Default: the largest coordinate, right
+        In this manifold's distance and in units of the rounding ε.  The solvers'
+        rounding floors start from it (:meth:`casteljau.FittingProblem.cost_noise`).
+        Default: the largest coordinate, right
         where the metric is the ambient one up to a bounded factor (ℝⁿ, Sⁿ, SO(n), the
         Grassmannian) and on the hyperboloid, where a coordinate of size :math:`x_0`
         carries an error of about :math:`\varepsilon x_0` in the distance.

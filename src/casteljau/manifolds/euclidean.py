@@ -11,11 +11,57 @@ from .base import Array, Manifold
 
 
 class Euclidean(Manifold):
-    """Euclidean space ℝⁿ (points of shape ``(n,)``), or of any ``shape``.
+    r"""Euclidean space ℝⁿ (points of shape ``(n,)``), or of any ``shape``.
 
-    Geodesics are straight lines, :math:`g(t; x, y) = x + t (y - x)`, the
-    curvature vanishes and the adjoint differentials are :math:`(1-t) w` and
-    :math:`t w`.
+    The flat case, where De Casteljau's algorithm is the classical one and the fit is
+    a cubic smoothing spline.  With the Euclidean inner product,
+
+    .. math::
+
+        \exp_x v = x + v, \qquad \log_x y = y - x, \qquad d(x, y) = \|y - x\|,
+        \qquad g(t; x, y) = x + t\,(y - x):
+
+    geodesics are straight lines, parallel transport is the identity, the curvature
+    vanishes and the adjoint differentials of the geodesic are :math:`(1-t) w` and
+    :math:`t w`.  With the default discretisation the optimum of :func:`fit` is the
+    natural cubic smoothing spline of ``scipy.interpolate.make_smoothing_spline`` with
+    ``lam = 1/(2λ)``, that of :func:`interpolate` the natural cubic spline.
+
+    Parameters
+    ----------
+    n : int
+        The dimension (≥ 1), for points of shape ``(n,)``.
+    shape : tuple of int, optional
+        Instead of ``n``: the shape of a point, e.g. ``(2, 2)`` for 2 × 2 matrices.
+
+    Attributes
+    ----------
+    point_shape : tuple of int
+        ``(n,)`` or ``shape``.
+    dim : int
+        The number of coordinates.
+
+    Raises
+    ------
+    TypeError
+        For a ``shape`` that is not a tuple of integers, or a non-numeric ``n``.
+    ValueError
+        For ``n`` (or an entry of ``shape``) < 1 or not integral.
+
+    Examples
+    --------
+    A fit on the line is scipy's smoothing spline with ``lam = 1/(2λ)``:
+
+    >>> import numpy as np, casteljau
+    >>> from scipy.interpolate import make_smoothing_spline
+    >>> t = np.linspace(0, 1, 12)
+    >>> y = np.cos(3 * t)
+    >>> result = casteljau.fit(casteljau.Euclidean(1), y[:, None], t, lam=50.0)
+    >>> spline = make_smoothing_spline(t, y, lam=1 / (2 * 50.0))
+    >>> bool(np.allclose(result.curve(t)[:, 0], spline(t), atol=1e-10))
+    True
+    >>> casteljau.Euclidean(shape=(2, 2)).dim
+    4
     """
 
     ambient_metric = 1.0

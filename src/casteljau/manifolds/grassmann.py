@@ -93,6 +93,45 @@ class Grassmann(Manifold):
     **Tapes.**  :meth:`geodesic_tape` keeps the thin SVD of :math:`\log_X Y`; the
     geodesic reuses it for every ``t`` and :meth:`adjoint_geodesic` is the generic
     adjoint in closed form on it (no further SVD, see there).
+
+    Parameters
+    ----------
+    n : int
+        Dimension of the ambient space (≥ 2).
+    k : int
+        Dimension of the subspaces, ``1 ≤ k < n``.
+
+    Attributes
+    ----------
+    n, k : int
+        As given.
+    point_shape : tuple of int
+        ``(n, k)``.
+    dim : int
+        :math:`k(n-k)`.
+
+    Raises
+    ------
+    TypeError
+        For ``n`` or ``k`` that is not a number.
+    ValueError
+        For ``n`` < 2, ``k`` < 1, ``k >= n``, or either not integral.
+
+    Examples
+    --------
+    Two planes of ℝ³ that share the x axis and are tilted by 0.3 rad: one principal
+    angle, the distance.  A basis and its negative span the same subspace:
+
+    >>> import numpy as np, casteljau
+    >>> G = casteljau.Grassmann(3, 2)
+    >>> xy = np.eye(3)[:, :2]
+    >>> tilted = np.array([[1, 0], [0, np.cos(0.3)], [0, np.sin(0.3)]])
+    >>> round(float(G.dist(xy, tilted)), 6)
+    0.3
+    >>> round(float(G.dist(xy, -xy)), 6)
+    0.0
+    >>> bool(np.allclose(G.log(xy, tilted).T @ xy, 0))  # horizontal: Xᵀ V = 0
+    True
     """
 
     ambient_metric = 1.0

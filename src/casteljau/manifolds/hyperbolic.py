@@ -91,6 +91,42 @@ class Hyperbolic(Manifold):
     The curvature operator :math:`R(\cdot, v)v` has eigenvalue 0 along ``v`` and
     :math:`-\|v\|^2` on its orthogonal complement, so the Jacobi weights are the
     linear one and :math:`\sinh(\|v\| s)/\sinh\|v\|`.
+
+    Parameters
+    ----------
+    n : int
+        The dimension (≥ 1): ``Hyperbolic(2)`` is the hyperbolic plane, points in ℝ³.
+
+    Attributes
+    ----------
+    n : int
+        As given.
+    point_shape : tuple of int
+        ``(n + 1,)``.
+    dim : int
+        ``n``.
+
+    Raises
+    ------
+    TypeError
+        For ``n`` that is not a number.
+    ValueError
+        For ``n`` < 1 or not integral.
+
+    Examples
+    --------
+    From the origin :math:`(1, 0, 0)` one unit along the first spatial axis:
+
+    >>> import numpy as np, casteljau
+    >>> H2 = casteljau.Hyperbolic(2)
+    >>> origin, v = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    >>> x = H2.exp(origin, v)  # (cosh 1, sinh 1, 0)
+    >>> np.round(x, 6)
+    array([1.543081, 1.175201, 0.      ])
+    >>> round(float(H2.dist(origin, x)), 6)
+    1.0
+    >>> round(float(-x[0] ** 2 + x[1] ** 2 + x[2] ** 2), 6)  # on the hyperboloid
+    -1.0
     """
 
     def __init__(self, n: int = 2):

@@ -16,6 +16,42 @@ class Power(Manifold):
     :math:`\langle u, v\rangle = \sum_i \langle u_i, v_i\rangle_{x_i}`, so
     :math:`d(x, y)^2 = \sum_i d(x_i, y_i)^2`.  The free control points of a
     composite Bézier curve live here (paper, section 4.1).
+
+    Parameters
+    ----------
+    base : Manifold
+        The manifold copied.
+    k : int
+        The number of copies (≥ 1).
+
+    Attributes
+    ----------
+    base : Manifold
+        As given.
+    k : int
+        As given.
+    point_shape : tuple of int
+        ``(k, *base.point_shape)``.
+    dim : int
+        ``k * base.dim``.
+
+    Raises
+    ------
+    TypeError
+        For a ``base`` that is not a manifold instance, or a ``k`` that is not a number.
+    ValueError
+        For ``k`` < 1 or not integral.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> M = casteljau.Power(casteljau.Sphere(2), 2)
+    >>> M.point_shape, M.dim
+    ((2, 3), 4)
+    >>> x = np.array([[0, 0, 1.0], [1.0, 0, 0]])
+    >>> y = np.array([[1.0, 0, 0], [1.0, 0, 0]])
+    >>> round(float(M.dist(x, y)), 6)  # the first points are π/2 apart, the second equal
+    1.570796
     """
 
     def __init__(self, base: Manifold, k: int):

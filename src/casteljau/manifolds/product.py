@@ -22,6 +22,49 @@ class Product(Manifold):
     :math:`d(x, y)^2 = \sum_i d_i(x_i, y_i)^2`.  Every method splits its arguments,
     delegates to the factors (batched) and joins the results, so factor
     overrides (closed forms, representative handling) are kept.
+
+    Parameters
+    ----------
+    *factors : Manifold
+        The factors, at least one.
+
+    Attributes
+    ----------
+    factors : tuple of Manifold
+        As given.
+    point_shape : tuple of int
+        ``(N,)``, ``N`` the total number of coordinates of the factors.
+    dim : int
+        The sum of the factors' dimensions.
+
+    Raises
+    ------
+    ValueError
+        For no factors.
+    TypeError
+        For a factor that is not a manifold instance.
+
+    See Also
+    --------
+    SpecialEuclidean : SO(n) × ℝⁿ.
+    Power : A product of copies of one manifold.
+
+    Examples
+    --------
+    A direction and a height, :math:`\mathbb S^2 \times \mathbb R`:
+
+    >>> import numpy as np, casteljau
+    >>> M = casteljau.Product(casteljau.Sphere(2), casteljau.Euclidean(1))
+    >>> M.point_shape, M.dim
+    ((4,), 3)
+    >>> a = M.join([np.array([0, 0, 1.0]), np.array([0.0])])
+    >>> b = M.join([np.array([1.0, 0, 0]), np.array([2.0])])
+    >>> a
+    array([0., 0., 1., 0.])
+    >>> round(float(M.dist(a, b)), 6)  # sqrt((π/2)² + 2²)
+    2.543109
+    >>> [part.shape for part in M.split(b)]
+    [(3,), (1,)]
     """
 
     def __init__(self, *factors: Manifold):

@@ -264,6 +264,57 @@ class Rotations(Manifold):
     (axis and half-angle sines and cosines for ``n = 3``, the eigendecomposition of
     :math:`iV` otherwise), and :meth:`adjoint_geodesic` is the generic adjoint in
     closed form on it: no logarithm, exponential or eigensolver in the backward pass.
+
+    Parameters
+    ----------
+    n : int
+        The dimension of the rotated space (≥ 2): ``Rotations(3)`` is SO(3).
+
+    Attributes
+    ----------
+    n : int
+        As given.
+    point_shape : tuple of int
+        ``(n, n)``.
+    dim : int
+        :math:`n(n-1)/2`.
+
+    Raises
+    ------
+    TypeError
+        For ``n`` that is not a number.
+    ValueError
+        For ``n`` < 2 or not integral.
+
+    See Also
+    --------
+    rotations_to_matrices, matrices_to_rotation : scipy ``Rotation`` and quaternions.
+
+    Examples
+    --------
+    A quarter turn about the z axis: the tangent vector is the skew matrix of the
+    rotation vector, the distance its angle, the geodesic midpoint the eighth turn:
+
+    >>> import numpy as np, casteljau
+    >>> from scipy.spatial.transform import Rotation
+    >>> SO3 = casteljau.Rotations(3)
+    >>> quarter = Rotation.from_euler("z", 90, degrees=True).as_matrix()
+    >>> np.round(SO3.log(np.eye(3), quarter), 6) + 0.0
+    array([[ 0.      , -1.570796,  0.      ],
+           [ 1.570796,  0.      ,  0.      ],
+           [ 0.      ,  0.      ,  0.      ]])
+    >>> round(float(SO3.dist(np.eye(3), quarter)), 6)  # π/2
+    1.570796
+    >>> half = SO3.geodesic(np.eye(3), quarter, 0.5)
+    >>> np.round(Rotation.from_matrix(half).as_euler("xyz", degrees=True), 6) + 0.0
+    array([ 0.,  0., 45.])
+
+    :func:`fit` takes scipy rotations directly on ``Rotations(3)``:
+
+    >>> turns = Rotation.from_euler("z", [[0], [30], [90], [100]], degrees=True)
+    >>> result = casteljau.fit(SO3, turns, lam=10.0)
+    >>> result.converged, result.curve(1.5).shape
+    (True, (3, 3))
     """
 
     ambient_metric = 0.5

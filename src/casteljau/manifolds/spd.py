@@ -173,6 +173,44 @@ class SPD(Manifold):
     flat of ``V``), and ``jacobi_scale`` multiplies :math:`\tilde W_{ij}` by
     :math:`\beta(K_{ij}, s)`.  (Check: sectional curvatures lie in
     :math:`[-\tfrac12, 0]`, the minimum at :math:`\sigma = (1, -1, 0, \dots)/\sqrt2`.)
+
+    Parameters
+    ----------
+    n : int
+        The size of the matrices (≥ 1).
+
+    Attributes
+    ----------
+    n : int
+        As given.
+    point_shape : tuple of int
+        ``(n, n)``.
+    dim : int
+        :math:`n(n+1)/2`.
+
+    Raises
+    ------
+    TypeError
+        For ``n`` that is not a number.
+    ValueError
+        For ``n`` < 1 or not integral.
+
+    Examples
+    --------
+    Between the identity and :math:`\operatorname{diag}(e^2, 1)` the geodesic is
+    :math:`\operatorname{diag}(e^{2t}, 1)` and the distance 2:
+
+    >>> import numpy as np, casteljau
+    >>> P2 = casteljau.SPD(2)
+    >>> end = np.diag([np.exp(2.0), 1.0])
+    >>> np.round(P2.geodesic(np.eye(2), end, 0.5), 6)
+    array([[2.718282, 0.      ],
+           [0.      , 1.      ]])
+    >>> round(float(P2.dist(np.eye(2), end)), 6)
+    2.0
+    >>> np.round(P2.log(np.eye(2), end), 6)
+    array([[2., 0.],
+           [0., 0.]])
     """
 
     def __init__(self, n: int = 3):

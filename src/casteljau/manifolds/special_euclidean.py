@@ -23,6 +23,61 @@ class SpecialEuclidean(Product):
     :math:`(R\exp(t\Omega),\ p + t u)`: rotation and translation interpolated
     independently.  The metric is left-invariant; the screw motions of the group
     exponential are not its geodesics (SE(n) has no bi-invariant metric).
+    With a point :math:`(R, p)` and a tangent vector :math:`(\Omega, u)`,
+
+    .. math::
+
+        \exp_{(R, p)}(\Omega, u) = \bigl(R\exp(\Omega),\ p + u\bigr), \qquad
+        \log_{(R, p)}(S, q) = \bigl(\log(R^\top S),\ q - p\bigr), \qquad
+        d^2 = d_{\mathrm{SO}(n)}(R, S)^2 + \|q - p\|^2.
+
+    Parameters
+    ----------
+    n : int
+        The dimension of the space moved (≥ 2): ``SpecialEuclidean(3)`` for rigid
+        motions in space.
+
+    Attributes
+    ----------
+    n : int
+        As given.
+    factors : tuple of Manifold
+        ``(Rotations(n), Euclidean(n))``.
+    point_shape : tuple of int
+        ``(n * n + n,)``.
+    dim : int
+        :math:`n(n-1)/2 + n`.
+
+    Raises
+    ------
+    TypeError
+        For ``n`` that is not a number.
+    ValueError
+        For ``n`` < 2 or not integral.
+
+    See Also
+    --------
+    poses_to_se3, se3_to_poses : (quaternion, translation) pairs to and from points.
+
+    Examples
+    --------
+    From the identity to a quarter turn about z with a translation (1, 2, 3): half-way
+    is the eighth turn and half the translation:
+
+    >>> import numpy as np, casteljau
+    >>> from scipy.spatial.transform import Rotation
+    >>> SE3 = casteljau.SpecialEuclidean(3)
+    >>> quarter = Rotation.from_euler("z", 90, degrees=True).as_matrix()
+    >>> start, end = SE3.point(np.eye(3), [0.0, 0, 0]), SE3.point(quarter, [1.0, 2, 3])
+    >>> end.shape
+    (12,)
+    >>> middle = SE3.geodesic(start, end, 0.5)
+    >>> SE3.translation(middle)
+    array([0.5, 1. , 1.5])
+    >>> round(float(SE3.dist(start, end)), 6)  # sqrt((π/2)² + 14)
+    4.058005
+    >>> SE3.to_matrix(end).shape
+    (4, 4)
     """
 
     def __init__(self, n: int = 3):

@@ -24,14 +24,62 @@ def _sin_ratio(sin_ds: Array, d: Array, sin_d: Array, s: Array) -> Array:
 class Sphere(Manifold):
     r"""The unit sphere :math:`\mathbb S^n = \{x \in \mathbb R^{n+1} : \|x\| = 1\}`.
 
-    Points and tangent vectors are arrays of shape ``(n + 1,)``;
-    :math:`\exp_x v = \cos(\|v\|)\,x + \sin(\|v\|)\,v/\|v\|` and
-    :math:`d(x, y) = \arccos\langle x, y\rangle` (computed as an ``arctan2`` for
-    accuracy at small and large angles).  The curvature operator
+    Points and tangent vectors are arrays of shape ``(n + 1,)``; a tangent vector
+    ``v`` at ``x`` has :math:`\langle x, v\rangle = 0`, and the metric is the
+    Euclidean inner product of :math:`\mathbb R^{n+1}` (sectional curvature 1).
+    Geodesics are great circles:
+
+    .. math::
+
+        \exp_x v = \cos(\|v\|)\,x + \sin(\|v\|)\,\frac{v}{\|v\|}, \qquad
+        \log_x y = \frac{d}{\sin d}\,\bigl(y - \cos(d)\,x\bigr), \qquad
+        d(x, y) = \arccos\langle x, y\rangle,
+
+    so that :math:`g(t; x, y) = \bigl(\sin((1-t)d)\,x + \sin(td)\,y\bigr)/\sin d`
+    with :math:`d = d(x, y)`.  The distance is computed as an ``arctan2`` for
+    accuracy at small and large angles.  The curvature operator
     :math:`R(\cdot, v)v` has eigenvalue 0 along ``v`` and :math:`\|v\|^2` on its
     orthogonal complement, so the Jacobi weights of eq. (11) are the linear one
     and :math:`\sin(\|v\| s)/\sin\|v\|`.  ``log`` is undefined for antipodal points
     and raises ``ValueError`` there.
+
+    Parameters
+    ----------
+    n : int
+        The dimension (≥ 1): ``Sphere(2)`` is the unit sphere in ℝ³.
+
+    Attributes
+    ----------
+    n : int
+        The dimension.
+    point_shape : tuple of int
+        ``(n + 1,)``.
+    dim : int
+        ``n``.
+
+    Raises
+    ------
+    TypeError
+        For ``n`` that is not a number.
+    ValueError
+        For ``n`` < 1 or not integral.
+
+    See Also
+    --------
+    lonlat_to_sphere, sphere_to_lonlat : Longitudes and latitudes to and from points of S².
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> S2 = casteljau.Sphere(2)
+    >>> x, y = np.array([0, 0, 1.0]), np.array([1.0, 0, 0])
+    >>> S2.geodesic(x, y, [0.5, 2.0]).round(6) + 0.0  # half-way, and on to the south pole
+    array([[ 0.707107,  0.      ,  0.707107],
+           [ 0.      ,  0.      , -1.      ]])
+    >>> round(float(S2.dist(x, -x)), 6)  # antipodal: π, although log is undefined there
+    3.141593
+    >>> S2.transport(x, y, np.array([0, 1.0, 0]))  # perpendicular to the path: unchanged
+    array([0., 1., 0.])
     """
 
     ambient_metric = 1.0

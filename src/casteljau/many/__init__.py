@@ -149,11 +149,18 @@ def fit_many(
 ) -> list | Iterator[tuple[Any, Any]]:
     r"""Fit one curve per track with :func:`casteljau.fit`'s options, in parallel batches.
 
+    Every track is fitted as :func:`casteljau.fit` fits it, minimising
+    :math:`F = A + \frac\lambda2\sum_i w_i d(B(t_i), d_i)^2` (or choosing λ by GCV, the
+    default); tracks of similar lengths are fitted together in batches, and the
+    batches run in this process, in a local pool of processes or on a Dask cluster
+    (see the module docstring).  A track that cannot be fitted gets a
+    :class:`TrackError` that says why; it never stops the others.
+
     Parameters
     ----------
     manifold : Manifold
         Where every track lives.
-    tracks :
+    tracks : iterable or pandas.DataFrame
         One of
 
         * an iterable of ``(t, data)`` pairs or ``(t, data, weights)`` triples
@@ -169,7 +176,7 @@ def fit_many(
           point weights in ``weight_column``; as ``casteljau fit`` reads tables.
 
         Iterables are read as a stream, a window of batches at a time.
-    batch_size, batch_points :
+    batch_size, batch_points : int
         A batch holds at most ``batch_size`` tracks and (unless one track is larger)
         ``batch_points`` data points.  Tracks of similar lengths are batched together
         (sorted by length within a window of 16 batches); the output keeps the input
@@ -213,6 +220,8 @@ def fit_many(
     retries : int
         How often a batch whose local worker process died is run again (Dask retries
         tasks by itself; this is also passed to ``client.submit``).
+    id_column, time_column, lonlat, quat, columns, weight_column : optional
+        For a DataFrame of tracks: the column names described under ``tracks``.
     **fit_options :
         Keywords of :func:`casteljau.fit`, the same for every track: ``lam`` (also
         ``"gcv"``), ``degree``, ``segments``, ``knots``, ``samples``, ``solver``,
@@ -223,6 +232,50 @@ def fit_many(
     list or iterator
         Per track a :class:`~casteljau.FitResult`, a :class:`TrackError`, or ``None``
         (see ``return_results`` and ``resume``).  Ids must be unique (``ValueError``).
+
+    Raises
+    ------
+    TypeError
+        For a misspelt option, table options (``lonlat=``, ``columns=``, ...) without a
+        DataFrame, a track that is neither a pair, a triple nor a mapping (or a
+        mapping without ``"data"``), an unhashable id, or options that cannot be sent
+        to worker processes.
+    ValueError
+        For a non-positive ``batch_size``, ``batch_points`` or ``workers``, negative
+        ``retries``, ``client`` and ``scheduler`` together (or with ``workers``),
+        ``resume`` without ``out``, an ``out`` that is not empty without ``resume`` or
+        holds another run's results, or an id used twice.  Bad data of one track
+        is not raised: it becomes that track's :class:`TrackError`.
+    RuntimeError
+        For an ``out`` another run is writing to.
+    ImportError
+        For ``out`` without pyarrow, or ``scheduler`` without Dask.
+
+    See Also
+    --------
+    fit : One track.
+    read_results, load_curves : The results written to ``out``.
+
+    Examples
+    --------
+    Three short tracks on the sphere, one of them too short to fit, in this process:
+
+    >>> import numpy as np, casteljau
+    >>> t = np.arange(5.0)
+    >>> tracks = [
+    ...     {"id": "a", "t": t, "data": casteljau.lonlat_to_sphere(2 * t, t)},
+    ...     {"id": "b", "t": t, "data": casteljau.lonlat_to_sphere(10 + 3 * t, -t)},
+    ...     {"id": "c", "t": t[:1], "data": casteljau.lonlat_to_sphere([0], [0])},
+    ... ]
+    >>> results = casteljau.fit_many(
+    ...     casteljau.Sphere(2), tracks, lam=10.0, workers=1, progress=False
+    ... )
+    >>> [type(r).__name__ for r in results]
+    ['FitResult', 'FitResult', 'TrackError']
+    >>> bool(results[0].converged), results[0].curve.domain
+    (True, (0.0, 4.0))
+    >>> print(results[2])
+    track 'c': data: need at least 2 data points, got 1 (ValueError)
     """
     _check_options(fit_options)
     batch_size = _positive("batch_size", batch_size)

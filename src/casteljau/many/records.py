@@ -17,14 +17,37 @@ TRACK_KEYS = ("t", "data", "weights", "id", *PER_TRACK_OPTIONS)
 class TrackError:
     """The error record of a track that could not be fitted.
 
+    :func:`~casteljau.fit_many` returns one in place of the
+    :class:`~casteljau.FitResult` of a track whose fit raised (bad data, a batch
+    that failed as a whole), so that one track never stops the others.  With
+    ``out=`` it is written as a row with ``ok = False``.
+
     Attributes
     ----------
-    track_id :
+    track_id : object
         The track's id (its position in the input unless given).
     reason : str
         Why: the message of the exception the fit raised.
     exception_type : str
         The name of that exception's type, e.g. ``"ValueError"``.
+
+    See Also
+    --------
+    fit_many : Returns it.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> t = np.arange(4.0)
+    >>> points = casteljau.lonlat_to_sphere(t, t)
+    >>> tracks = [(t, points), (t, np.full((4, 3), np.nan))]
+    >>> fitted, error = casteljau.fit_many(
+    ...     casteljau.Sphere(2), tracks, lam=1.0, workers=1, progress=False
+    ... )
+    >>> error.track_id, error.exception_type
+    (1, 'ValueError')
+    >>> "NaN" in error.reason
+    True
     """
 
     track_id: Any

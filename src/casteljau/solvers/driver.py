@@ -45,6 +45,12 @@ def minimize(
 ) -> SolverResult:
     r"""Minimise a cost on a Riemannian manifold.
 
+    Runs a Riemannian descent method from ``x0``: every iteration steps along a
+    direction :math:`\eta_k` in the tangent space by the exponential map,
+    :math:`x_{k+1} = \exp_{x_k}(\alpha_k\eta_k)`, until one of the tolerances below
+    holds.  Any object with a ``manifold``, ``cost`` and Riemannian ``gradient``
+    will do (a :class:`~casteljau.objective.FittingProblem` is one; see the example).
+
     Parameters
     ----------
     problem : ProblemLike
@@ -185,11 +191,25 @@ def minimize(
         this way, with gradient norms of 1e-4 to 1e-7 and costs correct to about
         1e-10 relative.
 
+    Raises
+    ------
+    ValueError
+        For an unknown ``method`` or method option, a negative tolerance,
+        ``max_iterations`` or ``max_time``, ``log_every < 1``, or an ``x0`` the
+        problem refuses (a :class:`~casteljau.objective.FittingProblem` refuses one
+        of the wrong shape or off the manifold).
+
+    See Also
+    --------
+    fit : Builds a fitting problem and minimises it.
+
     Notes
     -----
     Every accepted step satisfies :math:`F(x_{k+1}) \le F(x_k)` (checked on the
     computed values), so ``history["cost"]`` is non-increasing and ``x`` is the
-    best point visited among the iterates.
+    best point visited among the iterates -- except a step taken at the rounding
+    floor of the cost (found by the slope alone, ``history["floor"]`` true), which may
+    raise the computed cost by up to its rounding noise.
 
     The tolerance criteria are tested in the order gradient, cost change, step;
     then the callback, ``max_iterations`` and ``max_time``.  A start whose gradient
@@ -209,6 +229,29 @@ def minimize(
     The line searches run along :math:`\alpha \mapsto \exp_x(\alpha\eta)`; points where
     the cost raises ``ValueError`` or is not finite count as infinitely expensive
     (the search backtracks), and a last such error is quoted in a failure reason.
+
+    Examples
+    --------
+    The Riemannian centre of mass of three points on the sphere: the minimiser of
+    :math:`f(x) = \tfrac12\sum_i d(x, p_i)^2`, whose gradient is
+    :math:`-\sum_i \log_x p_i`; by symmetry it is :math:`(1, 1, 1)/\sqrt3`.
+
+    >>> import numpy as np, casteljau
+    >>> S2 = casteljau.Sphere(2)
+    >>> points = np.eye(3)
+    >>> class CentreOfMass:
+    ...     manifold = S2
+    ...     def cost(self, x):
+    ...         return 0.5 * float(np.sum(S2.dist(x, points) ** 2))
+    ...     def gradient(self, x):
+    ...         return -np.sum(S2.log(x, points), axis=0)
+    >>> result = casteljau.minimize(CentreOfMass(), np.array([1.0, 0.0, 0.0]))
+    >>> result.converged
+    True
+    >>> np.round(result.x * np.sqrt(3), 6)
+    array([1., 1., 1.])
+    >>> round(result.cost, 6)  # 3/2 · arccos(1/√3)²
+    1.368945
     """
     if method not in _METHOD_CLASSES:
         raise ValueError(

@@ -42,12 +42,15 @@ Callback = Callable[[int, NDArray[np.float64], float, float], bool | None]
 
 @dataclass
 class SolverResult:
-    """Outcome of :func:`minimize`.
+    """Outcome of :func:`minimize`: the point found, its cost, and why the solver stopped.
+
+    Returned by :func:`minimize`, and kept as ``FitResult.solver`` by :func:`fit`.
 
     Attributes
     ----------
     x : ndarray
-        Final iterate (the best point found: the cost never increases).
+        Final iterate (the best point found: the cost never increases, up to its
+        rounding noise in steps at the rounding floor).
     cost : float
         :math:`F(x)`.
     gradient_norm : float
@@ -72,7 +75,26 @@ class SolverResult:
         Per iteration, the start (iteration 0) included: ``"iteration"``, ``"cost"``,
         ``"gradient_norm"``, ``"step_size"`` (the scalar :math:`\\alpha_k` of
         :math:`x_{k+1} = \\exp_{x_k}(\\alpha_k\\eta_k)`, NaN at iteration 0),
-        ``"step_length"`` (:math:`d(x_k, x_{k+1})`, NaN at 0) and ``"time"`` (seconds since start).
+        ``"step_length"`` (:math:`d(x_k, x_{k+1})`, NaN at 0), ``"floor"`` (whether the
+        step was taken at the rounding floor of the cost, found by the slope alone) and
+        ``"time"`` (seconds since start).
+
+    See Also
+    --------
+    FitResult : What :func:`fit` returns, with this record as ``solver``.
+
+    Examples
+    --------
+    >>> import numpy as np, casteljau
+    >>> data = np.array([[0, 0, 1.0], [0, -1, 0], [-1, 0, 0], [0, 0, -1]])
+    >>> problem = casteljau.FittingProblem(casteljau.Sphere(2), data, lam=10.0, samples=101)
+    >>> result = casteljau.minimize(problem, problem.initial_point(), max_iterations=3)
+    >>> result.converged, result.iterations, result.reason
+    (False, 3, 'maximum number of iterations 3 reached')
+    >>> len(result.history["cost"])  # the start and 3 iterations
+    4
+    >>> result.history["cost"][0] > result.cost
+    True
     """
 
     x: NDArray[np.float64]
