@@ -81,7 +81,7 @@ from scipy.sparse.linalg import LinearOperator, splu
 
 from .bernstein import bernstein
 from .curve import C1Layout
-from .manifolds._compiled import ENABLED, kernel, writable
+from .manifolds._compiled import ENABLED, kernel, ready, writable
 from .manifolds.base import Array, Manifold
 from .manifolds.power import Power
 from .manifolds.product import Product
@@ -206,8 +206,8 @@ def _second_difference_rows(segment: Array, u: Array, rule, degree: int) -> tupl
 
 def _blocks_to_band(index: Array, weight: Array, starts: Array, blocks: Array, n_y: int) -> Array:
     """Blocks on the control values ``v`` carried to ``y`` and summed, in upper band storage."""
-    if ENABLED:  # compiled passes (for a small problem, the dozens of NumPy calls below
-        # cost more than all its arithmetic); the NumPy path is the reference
+    if ENABLED and ready():  # compiled passes (for a small problem, the dozens of NumPy
+        # calls below cost more than all its arithmetic); the NumPy path is the reference
         index, weight = writable(index, np.int64), writable(weight)
         starts, blocks = writable(starts, np.int64), writable(blocks)
         band = np.zeros((_band_width(index, weight, starts, blocks.shape[1]) + 1, n_y))

@@ -20,20 +20,143 @@ built: no C callback for any (``no_cfunc_wrapper``), no Python entry point for
 compile time.  ``benchmarks/first_use.py`` measures first use with an empty cache: it is
 mostly compiling, about 0.1 s for the smallest kernel and 0.3–1 s for the larger ones, more
 for a kernel that allocates arrays (so the callers pass work arrays instead).
+
+When the kernels are used is set by ``CASTELJAU_NUMBA``:
+
+* unset or ``auto`` (the default): once they are compiled.  A process that finds no
+  compiled kernels in numba's cache fits with NumPy alone (the first fits of a fresh
+  install take a fraction of a second instead of the seconds of compiling) and starts one
+  background process, at low priority, that compiles them into the cache
+  (:mod:`._compile_kernels`) and then leaves a stamp file there.  Every process that sees
+  the stamp, including the one that started the compiler (it looks every
+  :data:`RECHECK_SECONDS`), uses the kernels from then on, loading them from the cache;
+* ``1``: from the first call, compiled then and there (the tests, and benchmarks of the
+  kernels themselves);
+* ``0``: never.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import subprocess
+import sys
 import threading
+import time
 from importlib.util import find_spec
+from pathlib import Path
 
 import numpy as np
 
-#: Whether the kernels are used: numba is installed and ``CASTELJAU_NUMBA`` is not ``0``.
-ENABLED = os.environ.get("CASTELJAU_NUMBA", "1") != "0" and find_spec("numba") is not None
+#: ``CASTELJAU_NUMBA``: ``auto`` (unset), ``1`` or ``0``, as the module docstring says.
+MODE = os.environ.get("CASTELJAU_NUMBA", "auto").strip().lower() or "auto"
+#: Whether the kernels may be used: numba is installed and ``CASTELJAU_NUMBA`` is not ``0``.
+ENABLED = MODE != "0" and find_spec("numba") is not None
+#: How often a process without compiled kernels looks for them (seconds).
+RECHECK_SECONDS = 2.0
+#: A compiler that has not finished in this long has died (its lock is taken over).
+COMPILE_TIMEOUT_SECONDS = 600.0
 
 _lock = threading.Lock()
+_ready = ENABLED and MODE == "1"
+_next_check = 0.0
+_stamp: Path | None = None  # stamp_path(), once computed
+
+
+def ready() -> bool:
+    """Whether the compiled kernels are used now (see the module docstring).
+
+    Cheap enough for every call of a hot map: a flag, and at most every
+    :data:`RECHECK_SECONDS` the look for the stamp file."""
+    global _ready, _next_check
+    if _ready or not ENABLED:
+        return _ready
+    now = time.monotonic()
+    if now < _next_check:
+        return False
+    _next_check = now + RECHECK_SECONDS
+    stamp = _stamp or stamp_path()
+    if stamp.exists():
+        _ready = True
+    else:
+        _start_compiler(stamp)
+    return _ready
+
+
+def _kernel_sources() -> list[Path]:
+    """The modules whose kernels the compiler compiles: their text keys the stamp."""
+    here = Path(__file__).resolve().parent
+    return [
+        here / "_compiled.py",
+        here / "_sphere_kernels.py",
+        here / "_rotation_kernels.py",
+        here.parent / "influence.py",
+        here.parent / "preconditioner.py",
+    ]
+
+
+def stamp_path() -> Path:
+    """The stamp that says the kernels of these sources are in numba's cache.
+
+    In ``NUMBA_CACHE_DIR`` when it is set (numba's cache is there), else in the
+    ``__pycache__`` beside the kernels (where numba puts its cache) when it can be
+    written, else in the user's cache folder.  Its name holds a hash of the kernels'
+    sources and of the numba and Python versions: a changed kernel is compiled again."""
+    key = hashlib.sha256(sys.version.encode())
+    try:
+        from importlib.metadata import version
+
+        key.update(version("numba").encode())
+    except Exception:  # numba without metadata: the sources still key the stamp
+        pass
+    for path in _kernel_sources():
+        key.update(path.read_bytes())
+    name = f"casteljau-kernels-{key.hexdigest()[:20]}.ready"
+    global _stamp
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        _stamp = Path(os.environ["NUMBA_CACHE_DIR"]) / name
+        return _stamp
+    beside = Path(__file__).resolve().parent / "__pycache__"
+    try:
+        beside.mkdir(exist_ok=True)
+        if os.access(beside, os.W_OK):
+            _stamp = beside / name
+            return _stamp
+    except OSError:
+        pass
+    _stamp = Path.home() / ".cache" / "casteljau" / name
+    return _stamp
+
+
+def _start_compiler(stamp: Path) -> None:
+    """Start the background compiler unless one runs, or one failed on these sources (its
+    ``.failed`` file says why: this process and later ones keep to NumPy)."""
+    lock, failed = stamp.with_suffix(".lock"), stamp.with_suffix(".failed")
+    if failed.exists():
+        return
+    try:
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            if time.time() - lock.stat().st_mtime < COMPILE_TIMEOUT_SECONDS:
+                return  # compiling now
+            lock.unlink()  # a compiler that died
+        except FileNotFoundError:
+            pass
+        descriptor = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except OSError:  # taken by another process just now, or no folder to write in
+        return
+    os.close(descriptor)
+    try:
+        subprocess.Popen(
+            [sys.executable, "-m", "casteljau.manifolds._compile_kernels", str(stamp)],
+            env={**os.environ, "CASTELJAU_NUMBA": "1"},
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,  # not stopped with this process, nor by its Ctrl-C
+        )
+    except OSError:  # no new processes here: NumPy alone
+        lock.unlink(missing_ok=True)
 
 
 class _Lazy:
@@ -45,6 +168,10 @@ class _Lazy:
         self.func, self.options = func, options
 
     def __call__(self, *args):
+        if not ready() or "no_cpython_wrapper" in self.options:
+            # not compiled yet: the same code in Python (an inner function is called from
+            # Python only so, from a kernel that runs in Python)
+            return self.func(*args)
         return _dispatchers(self.func.__globals__)[self.func.__name__](*args)
 
 

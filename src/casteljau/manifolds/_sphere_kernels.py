@@ -12,9 +12,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._compiled import ENABLED, inner, kernel, rows, tree_levels, writable
+from ._compiled import ENABLED, inner, kernel, ready, rows, tree_levels, writable
 
 AVAILABLE = ENABLED
+
+
+def usable() -> bool:
+    """Whether the maps take these kernels now: :data:`AVAILABLE` (the tests switch it off
+    to compare with NumPy) and compiled (:func:`._compiled.ready`)."""
+    return AVAILABLE and ready()
+
+
 #: Batches smaller than this stay in NumPy (the call overhead would dominate: a kernel
 #: call costs about as much as five small NumPy operations).
 MIN_BATCH = 8

@@ -334,7 +334,7 @@ class Rotations(Manifold):
 
     def _compiled(self, x: Array) -> bool:
         """Whether the SO(3) kernels take a batch of the size of ``x``."""
-        return self.n == 3 and _kernels.AVAILABLE and x.size >= 9 * _kernels.MIN_BATCH
+        return self.n == 3 and _kernels.usable() and x.size >= 9 * _kernels.MIN_BATCH
 
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         x = np.asarray(x, dtype=float)
@@ -368,7 +368,7 @@ class Rotations(Manifold):
         """Whether the compiled quaternion passes take ``points`` (``ndim`` axes, n = 3)."""
         return (
             self.n == 3
-            and _kernels.AVAILABLE
+            and _kernels.usable()
             and points.ndim == ndim
             and len(points) >= _kernels.MIN_FUSED
         )

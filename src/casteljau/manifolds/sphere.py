@@ -127,7 +127,7 @@ class Sphere(Manifold):
     def geodesic_tape(self, x: ArrayLike, y: ArrayLike, t: ArrayLike) -> tuple[Array, object]:
         # g(t) = cos(td) x + sin(td) û; the tape spares the adjoint every trigonometric call
         x = np.asarray(x, dtype=float)
-        if _kernels.AVAILABLE and x.size >= _kernels.MIN_BATCH * self.point_shape[0]:
+        if _kernels.usable() and x.size >= _kernels.MIN_BATCH * self.point_shape[0]:
             return _kernels.geodesic_tape(x, y, t)
         _, _, d, unit = self._frame(x, np.asarray(y, dtype=float))
         td = self.expand(t) * d
@@ -152,7 +152,7 @@ class Sphere(Manifold):
         # adjoint over all stencils (the same formulas; tests compare the two)
         centre = np.asarray(centre, dtype=float)
         if (
-            not _kernels.AVAILABLE
+            not _kernels.usable()
             or centre.ndim != 2
             or len(centre) < _kernels.MIN_BATCH
             or np.shape(left) != centre.shape
@@ -165,7 +165,7 @@ class Sphere(Manifold):
         # the whole tree of every evaluation, compiled passes level by level forward and
         # one backward (the formulas of geodesic_tape and adjoint_geodesic; tests compare)
         control = np.asarray(control)
-        if not _kernels.AVAILABLE or control.ndim != 3 or len(u) < _kernels.MIN_TREE:
+        if not _kernels.usable() or control.ndim != 3 or len(u) < _kernels.MIN_TREE:
             return None
         return _kernels.bezier(control, segment, u)
 
