@@ -32,6 +32,9 @@ from many_tracks import Usage  # beside this file
 
 import casteljau
 
+# timed with the kernels compiled (in the warm-up), not compiling in the background
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
+
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo_1980.csv"
 
 

@@ -12,6 +12,7 @@ the unit vectors (GCV per coordinate, on ℝ³).  Medians and totals in the same
 from __future__ import annotations
 
 import argparse
+import os
 import time
 import warnings
 from pathlib import Path
@@ -21,6 +22,9 @@ from scipy.interpolate import make_smoothing_spline
 
 import casteljau
 from casteljau import Sphere
+
+# timed with the kernels compiled (in the warm-up), not compiling in the background
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
 
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo_1980.csv"
 

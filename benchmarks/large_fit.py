@@ -8,12 +8,16 @@ memory of the fit (tracemalloc), for each solver.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 import tracemalloc
 
 import numpy as np
 
 from casteljau import FittingProblem, Sphere, fit
+
+# timed with the kernels compiled (in the warm-up), not compiling in the background
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
 
 
 def noisy_track(m: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

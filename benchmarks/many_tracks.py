@@ -44,6 +44,9 @@ import numpy as np
 import casteljau
 from casteljau import Rotations, Sphere, TrackError, fit_many
 
+# timed with the kernels compiled (in the warm-up), not compiling in the background
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
+
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo_1980.csv"
 LAM = 10.0
 

@@ -6,12 +6,16 @@ Run: ``make bench`` or ``python benchmarks/objective.py [--samples N] [--repeat 
 from __future__ import annotations
 
 import argparse
+import os
 import timeit
 
 import numpy as np
 
 from casteljau import FittingProblem, Sphere
 from casteljau.experiments import DATA_TABLE1, curve_table1
+
+# timed with the kernels compiled (in the warm-up), not compiling in the background
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
 
 
 def best_time(func, repeat: int) -> float:

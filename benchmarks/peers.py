@@ -24,7 +24,9 @@ NumPy-only path.
 
 Every case is timed as a whole call (set-up, solve, result), repetitions interleaved
 (ours, peer, ours, peer, ...), medians reported; the ratio is casteljau's time over the
-peer's in the same run.
+peer's in the same run.  The kernels are compiled before any timing
+(``CASTELJAU_NUMBA=1`` unless it is set): these are the times of every fit after a fresh
+install's first seconds (``benchmarks/first_use.py`` measures those).
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ import statistics
 import time
 import warnings
 from pathlib import Path
+
+# the kernels compile in the warm-up fits, not in a background process while timing
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
 
 import numpy as np
 import scipy

@@ -14,6 +14,7 @@ segments, ×10 time and memory.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 import tracemalloc
@@ -23,6 +24,9 @@ import numpy as np
 
 from casteljau import Euclidean, FittingProblem, Sphere
 from casteljau.preconditioner import FlatModel, FlatPreconditioner
+
+# timed with the kernels compiled (in the warm-up), not compiling in the background
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
 
 
 def track(manifold, m: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

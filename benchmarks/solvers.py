@@ -9,12 +9,16 @@ the first iteration whose cost is within 1e-8 (relative) of the best cost found.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
 
 from casteljau import Euclidean, Rotations, Sphere, fit
 from casteljau.experiments import DATA_25, DATA_TABLE1, curve_26, curve_table1, data_so3
+
+# timed with the kernels compiled (in the warm-up), not compiling in the background
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
 
 S2 = Sphere(2)
 PROBLEMS = [

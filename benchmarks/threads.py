@@ -10,6 +10,7 @@ machine).  Also prints what entering ``threadpool_limits`` costs per call.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -19,6 +20,9 @@ import numpy as np
 from threadpoolctl import threadpool_info, threadpool_limits
 
 import casteljau
+
+# timed with the kernels compiled (in the warm-up), not compiling in the background
+os.environ.setdefault("CASTELJAU_NUMBA", "1")
 
 DATA = np.array([[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 

@@ -48,17 +48,23 @@ from pathlib import Path
 
 import numpy as np
 
-#: ``CASTELJAU_NUMBA``: ``auto`` (unset), ``1`` or ``0``, as the module docstring says.
-MODE = os.environ.get("CASTELJAU_NUMBA", "auto").strip().lower() or "auto"
-#: Whether the kernels may be used: numba is installed and ``CASTELJAU_NUMBA`` is not ``0``.
-ENABLED = MODE != "0" and find_spec("numba") is not None
+
+def mode() -> str:
+    """``CASTELJAU_NUMBA``: ``auto`` (unset), ``1`` or ``0``, as the module docstring says."""
+    return os.environ.get("CASTELJAU_NUMBA", "auto").strip().lower() or "auto"
+
+
+#: Whether the kernels may be used: numba is installed and ``CASTELJAU_NUMBA`` is not ``0``
+#: at import (the kernels' modules are built so).  Between ``auto`` and ``1`` the first
+#: :func:`ready` decides: a script may set ``CASTELJAU_NUMBA=1`` after ``import casteljau``.
+ENABLED = mode() != "0" and find_spec("numba") is not None
 #: How often a process without compiled kernels looks for them (seconds).
 RECHECK_SECONDS = 2.0
 #: A compiler that has not finished in this long has died (its lock is taken over).
 COMPILE_TIMEOUT_SECONDS = 600.0
 
 _lock = threading.Lock()
-_ready = ENABLED and MODE == "1"
+_ready: bool | None = None  # None until the first ready()
 _next_check = 0.0
 _stamp: Path | None = None  # stamp_path(), once computed
 
@@ -70,7 +76,11 @@ def ready() -> bool:
     :data:`RECHECK_SECONDS` the look for the stamp file."""
     global _ready, _next_check
     if _ready or not ENABLED:
-        return _ready
+        return bool(_ready)
+    if _ready is None:
+        _ready = mode() == "1"
+        if _ready:
+            return True
     now = time.monotonic()
     if now < _next_check:
         return False
