@@ -906,7 +906,7 @@ def rotations_to_matrices(rotations: Any, scalar_first: bool = False) -> Array:
 
 
 def matrices_to_rotation(matrices: ArrayLike):
-    """A scipy ``Rotation`` (a stack for ``(m, 3, 3)``) of SO(3) matrices, e.g. ``curve(t)``.
+    """A scipy ``Rotation`` (a stack for ``(m, 3, 3)``) of SO(3) matrices, such as ``curve(t)``.
 
     Parameters
     ----------

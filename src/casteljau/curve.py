@@ -262,7 +262,7 @@ class TimedCurve:
 
 
 class BezierCurve(TimedCurve):
-    r"""A composite Bézier curve :math:`\mathbf B: [t_0, t_n] \to \mathcal M` (paper, eq. (2)).
+    r"""A composite Bézier curve :math:`\mathbf B: [t_0, t_n] \to \mathcal M`, the paper's (2).
 
     Segment :math:`i` is the Bézier curve of degree :math:`K` with control points
     :math:`b^i_0, \dots, b^i_K`, evaluated by De Casteljau's algorithm with geodesics

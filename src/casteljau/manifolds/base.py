@@ -24,7 +24,7 @@ Array = NDArray[np.float64]
 
 
 def beta_weight(kappa: Array, s: ArrayLike) -> Array:
-    r"""Jacobi-field weight of one curvature eigen-direction (paper, eq. (11)).
+    r"""Jacobi-field weight of one curvature eigen-direction (the paper's equation (11)).
 
     For a geodesic of length :math:`L` and an eigenvalue :math:`\kappa` of the
     curvature operator :math:`R(\cdot, \dot g)\dot g` (unit speed), let
