@@ -2,7 +2,6 @@
 
 import csv
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -293,8 +292,6 @@ def test_very_uneven_knots_are_quiet_and_kept(samples):
 
 # -- real trajectories: typhoon Goni, polar wander, IBTrACS -----------------------------
 
-IBTRACS = Path(__file__).resolve().parents[2] / "shared" / "data" / "ibtracs_wmo_1980.csv"
-
 
 def shipped(name):
     """Times, longitudes and colatitudes (radians) of a shipped file, as stored."""
@@ -381,13 +378,12 @@ def test_polar_wander_with_repeated_ages_between_the_knots():
     assert np.all(result.curve(np.linspace(0, 1, 200)) @ [0, 0, 1.0] > np.cos(np.radians(40)))
 
 
-@pytest.mark.skipif(not IBTRACS.is_file(), reason="IBTrACS file absent")
 def test_ibtracs_season_through_the_command_line(tmp_path, capsys):
     pd = pytest.importorskip("pandas")
+    from casteljau import datasets
     from casteljau.cli import main
 
-    table = pd.read_csv(IBTRACS)
-    season = table[table.season == 2015]
+    season = datasets.ibtracs_2015()  # the shipped 2015 season of the IBTrACS file
     src = tmp_path / "ib2015.csv"
     season[season.basin == "WP"].to_csv(src, index=False)
     out = tmp_path / "fit.csv"
