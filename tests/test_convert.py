@@ -210,7 +210,7 @@ def test_bad_times(t, message):
 
 
 def _one_by_one(strings):
-    from casteljau.convert import _parse_one
+    from casteljau.convert.times import _parse_one
 
     return np.array([_parse_one(v, i) for i, v in enumerate(strings)], dtype="datetime64[ns]")
 

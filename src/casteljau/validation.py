@@ -44,6 +44,7 @@ __all__ = [
     "check_times",
     "check_weights",
     "convert_rotation",
+    "first_index",
     "frozen",
     "is_rotation",
     "refuse_complex",
@@ -79,6 +80,12 @@ def is_rotation(value: Any) -> bool:
 
 
 _is_rotation = is_rotation
+
+
+def first_index(mask: ArrayLike) -> int:
+    """The position of the first true entry of ``mask``, flattened: the row that an error
+    names (``mask`` has one)."""
+    return int(np.flatnonzero(np.ravel(mask))[0])
 
 
 def convert_rotation(value: Any, name: str) -> Any:

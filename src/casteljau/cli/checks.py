@@ -16,7 +16,7 @@ import socket
 
 import numpy as np
 
-from ..convert import _unit
+from ..convert.times import _unit
 
 
 class UsageError(Exception):

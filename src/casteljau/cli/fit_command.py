@@ -230,7 +230,7 @@ def _fit_all(args, manifold, tracks):
 def _check_resampling(args, prepared) -> None:
     """--every fits the time column (a duration for date/times, a number for numbers),
     and OUTPUT would not hold more than ``MAX_OUTPUT_ROWS`` rows."""
-    from ..convert import _unit
+    from ..convert.times import _unit
 
     split = prepared.split
     kind = None if split.times is None else split.times.dtype.kind
@@ -355,7 +355,7 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
         ):
             raise UsageError(f"--every must be positive, got {args.every!r}")
     try:
-        from ..convert import _unit
+        from ..convert.times import _unit
 
         _unit(args.time_unit)
     except ValueError as err:

@@ -103,7 +103,7 @@ class TableTracks:
     def __init__(self, frame: Any, id_column: Any, time_column: Any, time_unit: str = "h"):
         import pandas as pd
 
-        from ..convert import _from_pandas, _read_objects, _unit, to_float_times
+        from ..convert.times import _from_pandas, _read_objects, _unit, to_float_times
 
         rows = len(frame)
         if id_column is None:
