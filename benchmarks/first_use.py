@@ -40,41 +40,12 @@ import time
 STEPS = ["import casteljau", "S² fit, λ by GCV", "S² fit, λ = 10", "SO(3) interpolate"]
 
 
-def sphere_walk(m: int = 31):
-    """``m`` points of a smooth walk on S² at irregular (hourly-like) times."""
-    import numpy as np
-
-    rng = np.random.default_rng(0)
-    t = np.concatenate([[0.0], np.cumsum(rng.uniform(3.0, 9.0, m - 1))])
-    lon = 0.02 * t + 0.1 * np.sin(0.05 * t)
-    lat = 0.3 + 0.005 * t + 0.002 * rng.standard_normal(m)
-    x = np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], -1)
-    return x, t
-
-
-def rotation_walk(m: int = 20):
-    """``m`` rotations (a seeded random walk, Rodrigues' formula) at irregular times."""
-    import numpy as np
-
-    rng = np.random.default_rng(0)
-    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, m - 1))])
-    R = [np.eye(3)]
-    for v in 0.6 * rng.standard_normal((m - 1, 3)) / np.sqrt(3):
-        theta = np.linalg.norm(v)
-        k = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]) / theta
-        step = np.eye(3) + np.sin(theta) * k + (1 - np.cos(theta)) * (k @ k)
-        R.append(step @ R[-1])
-    return np.array(R), t
-
-
 def child() -> None:
     """Time the steps in this (fresh) process and print them as JSON: wall, then CPU."""
     import time
 
     import numpy  # noqa: F401  (not part of the import time measured)
 
-    x, t = sphere_walk()
-    R, s = rotation_walk()
     wall, cpu = [], []
 
     def lap(start: float, start_cpu: float) -> None:
@@ -85,6 +56,11 @@ def child() -> None:
     import casteljau
 
     lap(start, start_cpu)
+    # the data of the background compiler's own fits (made after the import is timed)
+    from casteljau.manifolds._compile_kernels import rotation_walk, sphere_walk
+
+    x, t = sphere_walk()
+    R, s = rotation_walk()
     for run in (
         lambda: casteljau.fit(casteljau.Sphere(2), x, t),
         lambda: casteljau.fit(casteljau.Sphere(2), x, t, lam=10.0),
