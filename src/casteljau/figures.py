@@ -50,6 +50,13 @@ def _figure(title: str, left_3d: bool = True):
     return fig, left, right
 
 
+def _paper_time(ax) -> None:
+    """Label a speed panel in the paper's time, a parameter without unit (the curves'
+    default unit of float times, hours, would have the speeds read in rad/h)."""
+    ax.set_xlabel("t")
+    ax.set_ylabel("speed (rad per unit of t)")
+
+
 def _initial_speed(ax, curve, samples: int) -> None:
     plot_speed(
         curve,
@@ -104,6 +111,7 @@ def _fig7(options) -> object:
     _initial_speed(right, initial, 1601)
     plot_speed(result, right, samples=1601, label="optimum", legend="best")
     _ls_speed(right, ls, 1601)
+    _paper_time(right)
     return fig
 
 
@@ -119,7 +127,7 @@ def _fig8(options) -> object:
     plot_sphere(result, left, initial=initial, view=(10.0, 10.0), title=False)
     _initial_speed(right, initial, 201)
     plot_speed(result, right, samples=201, label="optimum", legend="best")
-    right.set_xlabel("t")
+    _paper_time(right)
     return fig
 
 
@@ -180,7 +188,7 @@ def _fig10(options) -> object:
     _initial_speed(right, initial, 1601)
     _ls_speed(right, ls, 1601)
     plot_speed(result, right, samples=1601, label="optimum", legend="best")
-    right.set_xlabel("t")
+    _paper_time(right)
     return fig
 
 
@@ -220,7 +228,8 @@ def _fig11(options) -> object:
     bottom.lines[-1].set_linestyle("-.")
     left.set_xlabel("t")
     right.set_xlabel("t")
-    bottom.set_xlabel("t", labelpad=1)
+    _paper_time(bottom)
+    bottom.xaxis.labelpad = 1
     bottom.legend(fontsize="x-small", loc="center left", bbox_to_anchor=(1.02, 0.5))
     return fig
 
