@@ -50,11 +50,11 @@ def _figure(title: str, left_3d: bool = True):
     return fig, left, right
 
 
-def _paper_time(ax) -> None:
+def _paper_time(ax, distance: str = "rad") -> None:
     """Label a speed panel in the paper's time, a parameter without unit (the curves'
     default unit of float times, hours, would have the speeds read in rad/h)."""
     ax.set_xlabel("t")
-    ax.set_ylabel("speed (rad per unit of t)")
+    ax.set_ylabel(f"speed ({distance} per unit of t)")
 
 
 def _initial_speed(ax, curve, samples: int) -> None:
@@ -111,7 +111,7 @@ def _fig7(options) -> object:
     _initial_speed(right, initial, 1601)
     plot_speed(result, right, samples=1601, label="optimum", legend="best")
     _ls_speed(right, ls, 1601)
-    _paper_time(right)
+    _paper_time(right, "distance")  # ℝ³
     return fig
 
 
