@@ -10,7 +10,7 @@ cost that is smooth at the step sizes used), and states the error before the fix
 import numpy as np
 import pytest
 
-from casteljau import SPD, FittingProblem, Hyperbolic, Rotations
+from casteljau import SPD, Euclidean, FittingProblem, Hyperbolic, Rotations, SpecialEuclidean
 from casteljau.manifolds.hyperbolic import _minkowski
 from casteljau.manifolds.rotations import _logm_rotation, _logm_rotation_schur
 
@@ -276,3 +276,40 @@ def test_rounding_scale_is_how_far_a_rounding_moves_a_point(manifold, point):
         moved = max(float(manifold.dist(x, manifold.project(r))) for r in rounded)
         assert moved <= 4 * eps * scale
         assert moved >= eps * scale / 30
+
+
+def _translated_pair(M, offset, rng):
+    """Six points (a walk on ℝ³, or rigid motions) at times 5 + 0.001·τ, and the shift
+    that moves their translation parts by ``offset``."""
+    m = 6
+    t = 5 + 0.001 * np.cumsum(np.r_[0, rng.uniform(6, 10, m - 1)])
+    walk = np.cumsum(rng.normal(0, 1, (m, 3)), axis=0)
+    if isinstance(M, Euclidean):
+        return t, walk, np.full(3, offset), float(np.ptp(walk))
+    R, rotations = Rotations(3), [np.eye(3)]
+    for _ in range(m - 1):
+        step = R.to_tangent(rotations[-1], 0.3 * rng.standard_normal((3, 3)))
+        rotations.append(R.exp(rotations[-1], step))
+    shift = M.point(np.zeros((3, 3)), np.full(3, offset))
+    return t, M.point(np.array(rotations), walk), shift, float(np.ptp(walk))
+
+
+@pytest.mark.parametrize("manifold", [Euclidean(3), SpecialEuclidean(3)], ids=repr)
+def test_far_from_the_origin_the_gradient_rounds_as_near_it(manifold):
+    """A problem moved by 1e6 (data and curve) has the same cost and gradient up to the
+    representation of the moved points, ε·1e6 against the data's spread: the objective
+    computes next to the origin (Manifold.centring_offset).  Computed in place, the
+    acceleration's stencils (weights ∝ length⁻³, segments of 0.006–0.01) multiplied that
+    rounding: 2e-8 of |grad F| on ℝ³."""
+    rng = np.random.default_rng(4)
+    offset = 1e6
+    t, data, shift, spread = _translated_pair(manifold, offset, rng)
+    near = FittingProblem(manifold, data, t, lam=1e9, degree=5)
+    x = near.initial_point()
+    x = near.manifold.exp(x, 0.1 * near.manifold.random_tangent(x, rng))
+    far = FittingProblem(manifold, data + shift, t, lam=1e9, degree=5)
+    cost, gradient = near.cost_and_gradient(x)
+    cost_far, gradient_far = far.cost_and_gradient(x + shift)
+    represented = np.finfo(float).eps * offset / spread  # the moved points' own rounding
+    assert abs(cost_far - cost) / cost < 20 * represented
+    assert np.max(np.abs(gradient_far - gradient)) / np.linalg.norm(gradient) < 20 * represented

@@ -509,6 +509,7 @@ class FittingProblem:
             "flat_model",
             "_flat",
             "_last_parts",
+            "_near",
         ):
             state.pop(derived, None)
         return state
@@ -702,9 +703,22 @@ class FittingProblem:
         with np.errstate(over="ignore", invalid="ignore"):
             return self._forward_unchecked(x, gradient)
 
+    @cached_property
+    def _near(self) -> tuple[Array | None, Array]:
+        """``(c, data - c)``: the offset of :meth:`~casteljau.manifolds.Manifold.centring_offset`
+        (``None`` where the manifold has none) and the data moved by it.  The objective is
+        evaluated at ``x - c`` against them: the same cost and gradient, with the rounding
+        of points next to the origin (far out, a datum's ε·|x| reaches the acceleration
+        multiplied by its stencils' weights)."""
+        offset = self.base.centring_offset(self.data)
+        return (None, self.data) if offset is None else (offset, self.data - offset)
+
     def _forward_unchecked(self, x: Array, gradient: bool = False):
         self._last_parts = None
-        control = self.control_points(x)
+        offset, data = self._near
+        near = x if offset is None else x - offset
+        junctions = data if self.interpolation else None
+        control = self.layout.control_points(self.base, near, junctions)
         self._check_off_cut_locus(control[:, :-1], control[:, 1:], "consecutive control points")
         points, backward = self._evaluate(control)
         n_acc = self.n_acceleration
@@ -713,7 +727,7 @@ class FittingProblem:
             data_log, data_term = None, 0.0
         else:
             at_data = points[n_acc:]
-            data_log = self.base.log(at_data, self.data)
+            data_log = self.base.log(at_data, data)
             sq = self.base.inner(at_data, data_log, data_log)
             data_term = 0.5 * self.lam * float(np.sum(self.weights * sq))
         if not (np.isfinite(acc) and np.isfinite(data_term) and acc >= 0 and data_term >= 0):

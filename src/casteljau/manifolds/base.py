@@ -487,6 +487,19 @@ class Manifold(ABC):
         """
         return max(1.0, float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0)))
 
+    def centring_offset(self, x: ArrayLike) -> Array | None:
+        r"""An offset ``c`` (point-shaped) whose subtraction from every point is an
+        isometry that every map commutes with, or ``None`` (the default, where there is
+        none).
+
+        The objective computes on ``x - c`` (:class:`casteljau.FittingProblem`): the same
+        cost and gradient, but points next to the origin round to ``ε`` of the data's
+        spread instead of ``ε`` of their coordinates, which the acceleration's stencils
+        amplify by their weights.  On ℝⁿ ``c`` is a datum; on a product, the factors'
+        offsets, zero where a factor has none.
+        """
+        return None
+
     def zero_vector(self, x: ArrayLike) -> Array:
         """The zero tangent vector at ``x``."""
         return np.zeros(np.shape(x))

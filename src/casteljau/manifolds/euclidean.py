@@ -88,6 +88,12 @@ class Euclidean(Manifold):
         top = float(np.max(np.abs(np.asarray(x, dtype=float)), initial=0.0))
         return max(top, np.finfo(float).tiny)
 
+    def centring_offset(self, x: ArrayLike) -> Array:
+        """The middle point of the stack ``x``: translations are isometries of ℝⁿ, and the
+        differences of nearby coordinates to a datum are exact."""
+        x = np.asarray(x, dtype=float).reshape(-1, *self.point_shape)
+        return x[len(x) // 2].copy()
+
     def log(self, x: ArrayLike, y: ArrayLike) -> Array:
         return np.asarray(y, dtype=float) - x
 

@@ -130,6 +130,21 @@ class Product(Manifold):
         parts = zip(self.factors, self.split(x), self.split(y), strict=True)
         return np.min([f.cut_locus_margin(a, b) for f, a, b in parts], axis=0)
 
+    def centring_offset(self, x: ArrayLike) -> Array | None:
+        """The factors' offsets (:meth:`Manifold.centring_offset`), zero in a factor
+        without one; ``None`` if no factor has one."""
+        offsets = [
+            f.centring_offset(part) for f, part in zip(self.factors, self.split(x), strict=True)
+        ]
+        if all(c is None for c in offsets):
+            return None
+        return self.join(
+            [
+                np.zeros(f.point_shape) if c is None else c
+                for f, c in zip(self.factors, offsets, strict=True)
+            ]
+        )
+
     def rounding_scale(self, x: ArrayLike) -> float:
         """The largest of the factors' (:meth:`Manifold.rounding_scale`)."""
         parts = zip(self.factors, self.split(x), strict=True)
