@@ -230,8 +230,6 @@ def _fit_all(args, manifold, tracks):
 def _check_resampling(args, prepared) -> None:
     """--every fits the time column (a duration for date/times, a number for numbers),
     and OUTPUT would not hold more than ``MAX_OUTPUT_ROWS`` rows."""
-    from ..convert.times import _unit
-
     split = prepared.split
     kind = None if split.times is None else split.times.dtype.kind
     dated = kind in ("M", "m")
@@ -266,7 +264,7 @@ def _check_resampling(args, prepared) -> None:
         first = split.starts[np.asarray(wanted)]
         last = split.starts[np.asarray(wanted) + 1] - 1
         span = split.key[last] - split.key[first]
-        step = args.every_ns / _unit(args.time_unit)[1] if dated else args.every_float
+        step = args.every_ns / checks.unit_ns(args.time_unit) if dated else args.every_float
         with np.errstate(over="ignore", invalid="ignore"):
             total = float(np.sum(np.floor(span / step) + 1))
         option = f"--every {args.every}"
@@ -355,9 +353,7 @@ def _fit_tables(args, Euclidean, Rotations, Sphere) -> int:
         ):
             raise UsageError(f"--every must be positive, got {args.every!r}")
     try:
-        from ..convert.times import _unit
-
-        _unit(args.time_unit)
+        checks.unit_ns(args.time_unit)
     except ValueError as err:
         raise UsageError(f"--time-unit: {err}") from None
     if args.lonlat:
