@@ -77,7 +77,7 @@ while True:
     time.sleep(0.5)
 print(json.dumps({
     "fits": fits,
-    "lock": _compiled._stamp.with_suffix(".lock").exists(),
+    "lock": _compiled.stamp_path().with_suffix(".lock").exists(),
     "compiled": type(_sphere_kernels.tree_level_kernel).__name__,
 }))
 """

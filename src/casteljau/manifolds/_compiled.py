@@ -37,6 +37,7 @@ When the kernels are used is set by ``CASTELJAU_NUMBA``:
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import subprocess
@@ -66,7 +67,6 @@ COMPILE_TIMEOUT_SECONDS = 600.0
 _lock = threading.Lock()
 _ready: bool | None = None  # None until the first ready()
 _next_check = 0.0
-_stamp: Path | None = None  # stamp_path(), once computed
 
 
 def ready() -> bool:
@@ -85,7 +85,7 @@ def ready() -> bool:
     if now < _next_check:
         return False
     _next_check = now + RECHECK_SECONDS
-    stamp = _stamp or stamp_path()
+    stamp = stamp_path()
     if stamp.exists():
         _ready = True
     else:
@@ -105,13 +105,15 @@ def _kernel_sources() -> list[Path]:
     ]
 
 
+@functools.cache
 def stamp_path() -> Path:
     """The stamp that says the kernels of these sources are in numba's cache.
 
     In ``NUMBA_CACHE_DIR`` when it is set (numba's cache is there), else in the
     ``__pycache__`` beside the kernels (where numba puts its cache) when it can be
     written, else in the user's cache folder.  Its name holds a hash of the kernels'
-    sources and of the numba and Python versions: a changed kernel is compiled again."""
+    sources and of the numba and Python versions: a changed kernel is compiled again.
+    Computed once per process."""
     key = hashlib.sha256(sys.version.encode())
     try:
         from importlib.metadata import version
@@ -122,20 +124,16 @@ def stamp_path() -> Path:
     for path in _kernel_sources():
         key.update(path.read_bytes())
     name = f"casteljau-kernels-{key.hexdigest()[:20]}.ready"
-    global _stamp
     if os.environ.get("NUMBA_CACHE_DIR"):
-        _stamp = Path(os.environ["NUMBA_CACHE_DIR"]) / name
-        return _stamp
+        return Path(os.environ["NUMBA_CACHE_DIR"]) / name
     beside = Path(__file__).resolve().parent / "__pycache__"
     try:
         beside.mkdir(exist_ok=True)
         if os.access(beside, os.W_OK):
-            _stamp = beside / name
-            return _stamp
+            return beside / name
     except OSError:
         pass
-    _stamp = Path.home() / ".cache" / "casteljau" / name
-    return _stamp
+    return Path.home() / ".cache" / "casteljau" / name
 
 
 def _start_compiler(stamp: Path) -> None:
