@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.special import comb
 
-from casteljau import Euclidean, FittingProblem, Grassmann, Sphere, fit
+from casteljau import Euclidean, FittingProblem, Grassmann, Manifold, Sphere, fit
 from casteljau.preconditioner import FlatPreconditioner, uses_projection
 
 
@@ -293,8 +293,10 @@ def test_uses_projection_follows_products_and_overrides():
     from casteljau import SPD, Product, Rotations, SpecialEuclidean
 
     assert uses_projection(Sphere(2))
-    assert uses_projection(SpecialEuclidean(3))
-    assert uses_projection(Product(Rotations(3), Euclidean(2)))
+    assert uses_projection(Product(Sphere(2), Euclidean(2)))
+    # SO(n) has parallel transport as its own, also through products
+    assert not uses_projection(SpecialEuclidean(3))
+    assert not uses_projection(Product(Rotations(3), Euclidean(2)))
     assert not uses_projection(Product(Sphere(2), SPD(2)))
     assert not uses_projection(Grassmann(4, 2))
 
@@ -400,3 +402,72 @@ def test_mixed_product_goes_along_the_chain():
     z = problem.preconditioner(x, g)
     np.testing.assert_allclose(M.to_tangent(x, z), z, atol=1e-10 * np.max(np.abs(z)))
     assert float(np.sum(M.inner(x, g, z))) > 0.0
+
+
+@pytest.mark.parametrize("name", ["S2", "SO3", "SE3", "SPD3", "H2"])
+@pytest.mark.parametrize("lam", [3.0, np.inf], ids=["fit", "interpolate"])
+def test_compiled_chain_sweeps_are_the_numpy_loop(name, lam, monkeypatch):
+    """The compiled sweeps along the chain (tabulated neighbour maps) and the NumPy loop
+    (the path without the kernels) give the same preconditioned gradient."""
+    from casteljau import SPD, Hyperbolic, Rotations, SpecialEuclidean
+    from casteljau import preconditioner as pre
+
+    manifold = {
+        "S2": Sphere(2),
+        "SO3": Rotations(3),
+        "SE3": SpecialEuclidean(3),
+        "SPD3": SPD(3),
+        "H2": Hyperbolic(2),
+    }[name]
+    problem = uneven_problem(manifold, 3, np.isinf(lam), n=6, seed=3)
+    x = problem.initial_point(tangent=False)
+    g = problem.gradient(x)
+    compiled = pre._chain_solve(manifold, x, problem._flat.factor, g)
+    monkeypatch.setattr(pre, "ENABLED", False)
+    loop = pre._chain_solve(manifold, x, problem._flat.factor, g)
+    np.testing.assert_allclose(compiled, loop, rtol=0, atol=1e-12 * np.max(np.abs(loop)))
+
+
+@pytest.mark.parametrize("n", [3, 4])
+def test_rotation_vector_transport_moves_a_frame_along_a_chain(n):
+    """SO(n)'s vector transport: parallel transport on tangent vectors, and an ambient map
+    whose way back is its inverse (on any ambient vector), which the chain of the
+    preconditioner needs."""
+    from casteljau import Rotations
+
+    manifold = Rotations(n)
+    rng = np.random.default_rng(11)
+    x, y = manifold.random_point(rng, 8), manifold.random_point(rng, 8)
+    v = manifold.random_tangent(x, rng)
+    np.testing.assert_allclose(
+        manifold.vector_transport(x, y, v), manifold.transport(x, y, v), atol=1e-12
+    )
+    ambient = rng.standard_normal(x.shape)
+    there = manifold.vector_transport(x, y, ambient, ambient=True)
+    back = manifold.vector_transport(y, x, there, ambient=True)
+    np.testing.assert_allclose(back, ambient, atol=1e-12)
+
+
+def test_rotation_spline_converges_in_few_iterations():
+    """Interpolating 20 rotations 0.35 rad apart (the peers' benchmark): the preconditioner
+    relates the points' tangent spaces by parallel transport, and L-BFGS converges in 4
+    iterations.  With the projection (the identity on body-frame skew matrices, which turns
+    vectors by half the angle between the points) it took 9, converging linearly."""
+    from casteljau import Rotations, interpolate
+
+    class ProjectedRotations(Rotations):
+        vector_transport = Manifold.vector_transport
+
+    rng = np.random.default_rng(0)
+    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, 19))])
+    steps = 0.6 * rng.standard_normal((19, 3)) / np.sqrt(3)
+    SO3 = Rotations(3)
+    data = [np.eye(3)]
+    for v in steps:
+        skew = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+        data.append(SO3.exp(np.eye(3), skew) @ data[-1])
+    parallel = interpolate(SO3, np.array(data), t)
+    projected = interpolate(ProjectedRotations(3), np.array(data), t)
+    assert parallel.converged and projected.converged
+    assert parallel.iterations <= 5 < projected.iterations
+    np.testing.assert_allclose(parallel.cost, projected.cost, rtol=1e-12)

@@ -51,7 +51,7 @@ Across tangent spaces the preconditioner is
   coordinates, then one projection per point.  This is the same operator as the sum
   over all pairs, in :math:`O(n)` instead of :math:`O(n^2)` transports.
 * Any other transport (alignment of representatives on the Grassmannian, parallel
-  transport on SPD and hyperbolic space) is used between *neighbouring* points only:
+  transport on SO(n), SPD and hyperbolic space) is used between *neighbouring* points only:
   the two triangular solves with the Cholesky factor, :math:`H + \rho I = U^\top U`,
   run along the curve, and every vector combined at a point has been carried there
   through the chain of its neighbours, :math:`T_{k\to j} \approx T_{j-1\to j}\circ\dots
@@ -64,11 +64,15 @@ Across tangent spaces the preconditioner is
   little at each one, differently forward and backward; the uneven knots that make
   ``H`` ill-conditioned amplify that into a useless step.)  ``2 n`` transports of at
   most ``bandwidth`` vectors each; for small points (SPD(3), Hⁿ) the ``2 (n - 1)``
-  neighbour maps are tabulated as matrices in two batched calls instead.  For ``K = 2``
+  neighbour maps are tabulated as matrices in two batched calls instead, and the sweeps
+  run in one compiled pass (``_chain_sweeps``).  For ``K = 2``
   the B-spline coordinate ``k`` is carried in the frame of free point ``k``.
   Against the sum over all pairs with direct transports, this needs as many L-BFGS
   iterations on the Grassmannian and fewer on SPD and Hⁿ (parallel transports along a
-  chain compose without the holonomy of direct ones).
+  chain compose without the holonomy of direct ones).  On SO(n) the projection would be
+  the identity on body-frame skew matrices, which turns a vector by half the angle between
+  the points: a first-order error, against the sphere's second-order one (the projection
+  shortens the component along the path by cos d), so the sphere keeps the projection.
 """
 
 from __future__ import annotations
@@ -537,11 +541,22 @@ class FlatPreconditioner:
         if uses_projection(manifold):
             return manifold.to_tangent(x, self.solve(g))
         M = self.coordinates
+        maps = self._neighbour_maps(manifold, x)
         if M is None:
-            return manifold.to_tangent(x, _chain_solve(manifold, x, self.factor, g))
+            return manifold.to_tangent(x, _chain_solve(manifold, x, self.factor, g, maps))
         rhs = _transported_product(manifold, M.T.tocsr(), x, g)
-        s = _transported_product(manifold, M, x, _chain_solve(manifold, x, self.factor, rhs))
-        return manifold.to_tangent(x, s)
+        chained = _chain_solve(manifold, x, self.factor, rhs, maps)
+        return manifold.to_tangent(x, _transported_product(manifold, M, x, chained))
+
+    def _neighbour_maps(self, manifold: Manifold, x: Array) -> _NeighbourMaps:
+        """The neighbour maps at ``x``, kept for the next call at the same points: a solver
+        applies the preconditioner two or three times at each iterate (the decrement, the
+        direction, the scaling of the next one)."""
+        kept = getattr(self, "_maps", None)
+        if kept is not None and kept.manifold is manifold and np.array_equal(kept.points, x):
+            return kept
+        self._maps = _NeighbourMaps(manifold, x.copy())
+        return self._maps
 
 
 def _transported_product(
@@ -555,7 +570,13 @@ def _transported_product(
     return out
 
 
-def _chain_solve(manifold: Manifold, points: Array, factor: Array, b: Array) -> Array:
+def _chain_solve(
+    manifold: Manifold,
+    points: Array,
+    factor: Array,
+    b: Array,
+    maps: _NeighbourMaps | None = None,
+) -> Array:
     r""":math:`(U^\top U)^{-1} b` with vectors carried along the chain of ``points``.
 
     ``factor`` is the upper Cholesky factor ``U`` in band storage,
@@ -566,8 +587,15 @@ def _chain_solve(manifold: Manifold, points: Array, factor: Array, b: Array) -> 
     n = len(points)
     u = factor.shape[0] - 1
     diagonal = factor[u]
-    maps = _NeighbourMaps(manifold, points)
+    maps = _NeighbourMaps(manifold, points) if maps is None else maps
     b = np.asarray(b, dtype=float).reshape(n, -1)
+    if maps.tables is not None and ENABLED and ready():
+        # one compiled pass for the tabulated maps (the loop below costs a few µs a step)
+        s = np.empty(b.shape)
+        width = np.empty((2, max(u, 1), b.shape[1]))
+        forward, backward = (writable(table) for table in maps.tables)
+        _chain_sweeps(writable(factor), forward, backward, writable(b), s, width)
+        return s.reshape(points.shape[:1] + tuple(points.shape[1:]))
     w = np.empty(b.shape)
     window = b[:0]  # w_{j-k}, ..., w_{j-1}, at points[j - 1]
     for j in range(n):
@@ -590,6 +618,66 @@ def _chain_solve(manifold: Manifold, points: Array, factor: Array, b: Array) -> 
             s[j] = w[j] / diagonal[j]
         window = np.concatenate([s[j : j + 1], window[: u - 1]]) if u else window
     return s.reshape(points.shape[:1] + tuple(points.shape[1:]))
+
+
+def _chain_sweeps(
+    factor: Array, forward: Array, backward: Array, b: Array, s: Array, work: Array
+) -> None:  # pragma: no cover - compiled
+    r""":func:`_chain_solve`'s two sweeps with tabulated neighbour maps, into ``s``.
+
+    ``forward[j]`` (``backward[j]``) maps a row vector at point ``j`` (``j + 1``) to
+    point ``j + 1`` (``j``) by right multiplication; ``work`` is ``(2, max(u, 1), D)``
+    scratch (the window of the last ``u`` values, and the window moved on).  The
+    forward values ``w`` are kept in ``s`` until the backward sweep overwrites them.
+    """
+    n, size = b.shape
+    u = factor.shape[0] - 1
+    window, moved = work[0], work[1]
+    k = 0  # forward: window rows w_{j-k}, ..., w_{j-1} (oldest first), at point j - 1
+    for j in range(n):
+        for r in range(k):
+            for c in range(size):
+                acc = 0.0
+                for a in range(size):
+                    acc += window[r, a] * forward[j - 1, a, c]
+                moved[r, c] = acc
+        for c in range(size):
+            acc = b[j, c]
+            for r in range(k):
+                acc -= factor[u - k + r, j] * moved[r, c]
+            s[j, c] = acc / factor[u, j]
+        if u > 0:
+            drop = 1 if k == u else 0
+            for r in range(k - drop):
+                for c in range(size):
+                    window[r, c] = moved[r + drop, c]
+            k = k - drop
+            for c in range(size):
+                window[k, c] = s[j, c]
+            k += 1
+    k = 0  # backward: window rows s_{j+1}, ..., s_{j+k} (nearest first), at point j + 1
+    for j in range(n - 1, -1, -1):
+        for r in range(k):
+            for c in range(size):
+                acc = 0.0
+                for a in range(size):
+                    acc += window[r, a] * backward[j, a, c]
+                moved[r, c] = acc
+        for c in range(size):
+            acc = s[j, c]
+            for r in range(k):
+                acc -= factor[u - 1 - r, j + 1 + r] * moved[r, c]
+            s[j, c] = acc / factor[u, j]
+        if u > 0:
+            k = min(k + 1, u)
+            for r in range(k - 1, 0, -1):
+                for c in range(size):
+                    window[r, c] = moved[r - 1, c]
+            for c in range(size):
+                window[0, c] = s[j, c]
+
+
+_chain_sweeps = kernel(_chain_sweeps)
 
 
 #: Points of at most this many ambient coordinates tabulate the neighbour maps.
