@@ -137,3 +137,60 @@ def test_origin_and_dates():
     np.testing.assert_allclose(shifted.derivative(stamps), curve.derivative(t), rtol=1e-8)
     with pytest.raises(ValueError, match="numeric times"):
         curve.speed(stamps)
+
+
+def _mp_geodesic_differential(x, y, t, xi, eta, digits=40):
+    """``d/dε g(t; exp_x(εξ), exp_y(εη))`` at ε = 0 on the sphere, by 40-digit central
+    differences of the great-circle formulas (independent of casteljau's maps)."""
+    import mpmath as mp
+
+    with mp.workdps(digits):
+
+        def geodesic(a, b):
+            c = mp.fsum(p * q for p, q in zip(a, b, strict=True))
+            u = [q - c * p for p, q in zip(a, b, strict=True)]
+            s = mp.sqrt(mp.fsum(q * q for q in u))
+            d = mp.atan2(s, c)
+            return [mp.cos(t * d) * p + mp.sin(t * d) * q / s for p, q in zip(a, u, strict=True)]
+
+        def exp(a, v, e):
+            n = mp.sqrt(mp.fsum(q * q for q in v)) * abs(e)
+            sign = 1 if e > 0 else -1
+            return [
+                mp.cos(n) * p + mp.sin(n) * sign * q * abs(e) / n for p, q in zip(a, v, strict=True)
+            ]
+
+        x, y, xi, eta = ([mp.mpf(float(c)) for c in a] for a in (x, y, xi, eta))
+        t, h = mp.mpf(float(t)), mp.mpf("1e-18")
+        plus, minus = (
+            geodesic(exp(x, xi, h), exp(y, eta, h)),
+            geodesic(exp(x, xi, -h), exp(y, eta, -h)),
+        )
+        return np.array([float((p - q) / (2 * h)) for p, q in zip(plus, minus, strict=True)])
+
+
+@pytest.mark.parametrize("distance", [1e-7, 0.4, 2.0, 3.1])
+def test_sphere_geodesic_differential_is_the_generic_one_and_at_the_rounding_floor(distance):
+    """Sphere's closed-form ``differential_geodesic`` (velocities and speeds on S²) is the
+    generic composition of logarithm, transports and Jacobi weights, with and without each
+    of ξ, η and the rate, extrapolation included; against 40-digit differences it is within
+    1e-13 of |result| up to near the antipode (where the generic one loses digits to the
+    transports: about 1e-13 at d = 3.1)."""
+    rng = np.random.default_rng(int(distance * 1e7))
+    M = Sphere(2)
+    x = M.random_point(rng, (20,))
+    v = M.to_tangent(x, rng.standard_normal(x.shape))
+    y = M.exp(x, distance * v / np.linalg.norm(v, axis=-1, keepdims=True))
+    t = rng.uniform(-0.5, 1.5, 20)
+    xi = M.to_tangent(x, rng.standard_normal(x.shape))
+    eta = M.to_tangent(y, rng.standard_normal(y.shape))
+    rate = rng.standard_normal(20)
+    for parts in [(xi, eta, rate), (xi, None, None), (None, eta, None), (None, None, rate)]:
+        closed = M.differential_geodesic(x, y, t, *parts)
+        generic = Manifold.differential_geodesic(M, x, y, t, *parts)
+        scale = np.max(np.linalg.norm(generic, axis=-1))
+        assert np.max(np.abs(closed - generic)) <= 1e-11 * scale
+    for k in range(4):
+        reference = _mp_geodesic_differential(x[k], y[k], t[k], xi[k], eta[k])
+        closed = M.differential_geodesic(x[k], y[k], t[k], xi[k], eta[k])
+        assert np.max(np.abs(closed - reference)) <= 1e-13 * np.linalg.norm(reference)

@@ -10,6 +10,8 @@ from .base import Array, Manifold, beta_weight
 
 
 def _dot(a: ArrayLike, b: ArrayLike) -> Array:
+    if np.ndim(a) == 2 and np.ndim(b) == 2:  # rows of points: half the cost of "..." parsing
+        return np.einsum("ij,ij->i", a, b)
     return np.einsum("...i,...i->...", a, b)
 
 
@@ -214,6 +216,37 @@ class Sphere(Manifold):
             r_y * w + (a * (t * cos_d - r_y * cos_td)) * unit + (a * (r_y * sin_td - t * sin_d)) * x
         )
         return w_x, w_y
+
+    def differential_geodesic(self, x, y, t, xi=None, eta=None, rate=None):
+        # Closed form of the generic differential (the transpose of adjoint_geodesic), in
+        # the plane of x and û = log_x y / d: the components along the geodesic (ξ along û
+        # at x, η along ġ(1) = cos d û - sin d x at y) get the linear weights and the
+        # normal parts sin(d s)/sin d; transported to g(t) the normal parts are unchanged
+        # and the tangential sum rides on ġ(t) = cos(td) û - sin(td) x.  A few array
+        # operations instead of a logarithm, two transports and two Jacobi scalings.
+        x = np.asarray(x, dtype=float)
+        _, _, d, unit = self._frame(x, np.asarray(y, dtype=float))
+        t = self.expand(t)
+        td = t * d
+        cos_td, sin_td = np.cos(td), np.sin(td)
+        cos_d, sin_d = np.cos(d), np.sin(d)
+        along = np.zeros(d.shape)  # the coefficient of ġ(t)
+        normal = np.zeros(np.broadcast_shapes(x.shape, td.shape))
+        if xi is not None:
+            xi = np.asarray(xi, dtype=float)
+            b = _dot(xi, unit)[..., None]
+            r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - t)
+            along = along + (1.0 - t) * b
+            normal = normal + r_x * (xi - b * unit)
+        if eta is not None:
+            eta = np.asarray(eta, dtype=float)
+            end = cos_d * unit - sin_d * x  # ġ(1), the unit velocity at y
+            a = _dot(eta, end)[..., None]
+            along = along + t * a
+            normal = normal + _sin_ratio(sin_td, d, sin_d, t) * (eta - a * end)
+        if rate is not None:
+            along = along + self.expand(rate) * d
+        return normal + along * (cos_td * unit - sin_td * x)
 
     def check_point(self, x: ArrayLike, atol: float = 1e-8) -> Array:
         x = self._as_points(x)
