@@ -75,8 +75,22 @@ def tie_tolerance(t: Array) -> float:
     """R's ``smooth.spline`` tolerance for the sameness of times: ``1e-6 · IQR(t)`` (of the
     range where the interquartile range is 0)."""
     t = np.asarray(t, dtype=float)
-    spread = float(np.subtract(*np.percentile(t, [75, 25])))
+    if np.all(t[1:] >= t[:-1]):  # sorted (the problems' times): R's quantiles (type 7) read off
+        spread = _sorted_quantile(t, 0.75) - _sorted_quantile(t, 0.25)
+    else:
+        spread = float(np.subtract(*np.percentile(t, [75, 25])))
     return TIE_TOLERANCE * (spread if spread > 0 else float(np.ptp(t)))
+
+
+def _sorted_quantile(t: Array, q: float) -> float:
+    """The ``q`` quantile of sorted ``t``, linear between order statistics (R's type 7,
+    ``numpy.percentile``'s default), without ``percentile``'s sort and checks (a tenth of
+    a small fit's set-up)."""
+    position = q * (len(t) - 1)
+    below = int(position)
+    above = min(below + 1, len(t) - 1)
+    fraction = position - below
+    return float(t[below] + fraction * (t[above] - t[below]))
 
 
 def tie_groups(t: Array, tolerance: float) -> Array:

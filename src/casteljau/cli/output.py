@@ -177,9 +177,9 @@ def csv_lines(frame) -> list[str] | None:
             columns.append(list(map(float.__repr__, values.tolist())))
         elif values.dtype.kind in "iu":
             columns.append(list(map(str, values.tolist())))
-        elif values.dtype.kind in "OU" and all(type(v) is str for v in values.tolist()):
-            strings = values.tolist()
-            if any(c in v for v in set(strings) for c in _QUOTED) or "" in strings:
+        elif values.dtype.kind in "OU" and set(map(type, strings := values.tolist())) == {str}:
+            joined = "".join(strings)  # one scan of all the text for what pandas quotes
+            if any(c in joined for c in _QUOTED) or "" in strings:
                 break
             columns.append(strings)
         else:

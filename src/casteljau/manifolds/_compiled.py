@@ -212,6 +212,14 @@ def _dispatchers(namespace: dict) -> dict:
 
 def writable(a, dtype=float) -> np.ndarray:
     """``a`` as a C-contiguous, writable array of ``dtype``: one compiled specialisation."""
+    if (
+        type(a) is np.ndarray
+        and a.dtype == dtype
+        and a.flags.c_contiguous
+        and a.flags.writeable
+        and a.flags.aligned
+    ):
+        return a  # the common case, without np.require's checks (a tenth of a kernel call)
     return np.require(a, dtype=dtype, requirements=("C", "W"))
 
 
