@@ -471,3 +471,33 @@ def test_rotation_spline_converges_in_few_iterations():
     assert parallel.converged and projected.converged
     assert parallel.iterations <= 5 < projected.iterations
     np.testing.assert_allclose(parallel.cost, projected.cost, rtol=1e-12)
+
+
+@pytest.mark.parametrize("points", [7, 40])
+def test_neighbour_tables_broadcast_the_pairs_against_the_basis(points):
+    """The tables of the neighbour maps, built with each pair broadcast against the ambient
+    basis, are the transports of every basis vector from pairs repeated in full, on every
+    manifold with small points."""
+    from test_manifolds import MANIFOLDS
+
+    from casteljau.preconditioner import TABULATE, _NeighbourMaps
+
+    rng = np.random.default_rng(points)
+    for param in MANIFOLDS:
+        manifold = param.values[0]
+        size = int(np.prod(manifold.point_shape))
+        if size > TABULATE:
+            continue
+        x = manifold.random_point(rng, points)
+        x[1:] = manifold.exp(x[:-1], 0.3 * manifold.random_tangent(x[:-1], rng))
+        basis = np.eye(size).reshape(size, *manifold.point_shape)
+        stack = (points - 1, size, *manifold.point_shape)
+        tables = _NeighbourMaps(manifold, x).tables
+        for table, (a, b) in zip(tables, ((x[:-1], x[1:]), (x[1:], x[:-1])), strict=True):
+            full = manifold.vector_transport(
+                np.broadcast_to(a[:, None], stack),
+                np.broadcast_to(b[:, None], stack),
+                np.broadcast_to(basis, stack),
+                ambient=True,
+            )
+            np.testing.assert_allclose(table, full.reshape(points - 1, size, size), atol=1e-12)

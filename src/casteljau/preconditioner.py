@@ -702,12 +702,11 @@ class _NeighbourMaps:
             basis = np.eye(size).reshape(size, *self.shape)
 
             def table(source: Array, target: Array) -> Array:
+                # the pairs broadcast against the basis (the maps broadcast leading axes):
+                # what a map derives from a pair, a logarithm say, once per pair
                 stack = (len(source), size, *self.shape)
                 moved = manifold.vector_transport(
-                    np.broadcast_to(source[:, None], stack),
-                    np.broadcast_to(target[:, None], stack),
-                    np.broadcast_to(basis, stack),
-                    ambient=True,
+                    source[:, None], target[:, None], np.broadcast_to(basis, stack), ambient=True
                 )
                 return moved.reshape(len(source), size, size)  # [j, a]: image of e_a
 
