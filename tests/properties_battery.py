@@ -563,6 +563,13 @@ class RoundingProbe:
     * :attr:`nudged` -- where ill-conditioned, the gradient at two points a rounding step
       (1e-10 of the length scale) from ``x``: how much the analytic derivative along any
       ξ moves under rounding;
+    * :attr:`isometric` -- the gradient of the same problem moved by two exact isometries
+      that keep every coordinate's size (:func:`random_isometry` with ``orthogonal``): in
+      exact arithmetic its derivative along dΦξ is the original's along ξ, so how far the
+      two differ is the analytic derivative's own rounding.  A cost can be smooth to its
+      rounding while the gradient's is far larger: on segments of 1e-4 with λ = 1e9 the
+      acceleration's weights (∝ length⁻³) multiply the maps' floor in every gradient
+      component (SPD(3), degree 5: components of 116 moved by 0.7–1.8);
     * :attr:`cost_noise` -- the absolute rounding noise σ of the cost: the larger of
       :func:`cost_rounding`'s expectation and the RMS of four measured second differences
       ``(F(x+δ) + F(x-δ) - 2F(x))/√6`` along random tangents (one sample may vanish by
@@ -598,6 +605,23 @@ class RoundingProbe:
         return [(y, self.gradient(y)) for y in points]
 
     @cached_property
+    def isometric(self) -> list[tuple[Isometry, Array, Array]]:
+        """``(Φ, Φx, grad F_Φ(Φx))`` for two isometries (none for a gradient other than the
+        problem's own, which cannot be moved with it)."""
+        if self.gradient != self.problem.gradient:
+            return []
+        rng = np.random.default_rng(3)
+        moved = []
+        for _ in range(2):
+            try:
+                phi = random_isometry(self.problem.base, rng, orthogonal=True)
+            except NotImplementedError:
+                return []
+            y = phi.point(self.x)
+            moved.append((phi, y, moved_problem(self.problem, phi).gradient(y)))
+        return moved
+
+    @cached_property
     def cost_noise(self) -> float:
         problem, x = self.problem, self.x
         M = problem.manifold
@@ -630,14 +654,17 @@ def _decide(
     scale: float,
     length: float,
     probe: RoundingProbe,
+    spread: float = 0.0,
 ) -> tuple[bool, float]:
     """``(noisy, resolution)`` of a check.
 
     *Unresolved* where the two differences disagree (beyond :data:`AGREEMENT_TOLERANCE`),
     or the analytic derivative moves under rounding (beyond
     :data:`GRADIENT_NOISE_TOLERANCE`, measured only where the cost is ill-conditioned,
-    :class:`RoundingProbe`), or -- at steps below 1e-4 of the length scale, where that is
-    possible -- the reference's expected rounding error exceeds the agreement tolerance
+    :class:`RoundingProbe`), or differs by as much between the problem and its copies
+    moved by exact isometries (``spread``), or -- at steps below 1e-4 of the length
+    scale, where that is possible -- the reference's expected rounding error exceeds the
+    agreement tolerance
     (the differences then agree by chance).  An unresolved check is *noisy* (not counted) unless its
     error exceeds :data:`NOISE_MARGIN` times its resolution, the largest of
 
@@ -647,21 +674,30 @@ def _decide(
       costs at ±h/2 by 64/45h, in all about 2.04σ/h),
     * the analytic derivative's movement under rounding, but at most
       :data:`WOBBLE_ALLOWANCE` times ``σ/L``: the noise of a derivative as noisy as the
-      cost over the length scale ``L``.
+      cost over the length scale ``L``;
+    * its spread under exact isometries that keep the coordinates' sizes, in full: the
+      same derivative of the same problem, computed twice more, so an error of that size
+      is the evaluation's rounding, whatever the cost's noise says.  (Isometries that
+      translate or rescale the coordinates are left out: rounding that grows with the
+      coordinates, which centring removes on ℝⁿ, is a defect the check must still see.)
 
     So noise excuses errors of its own size only: a gradient off by 0.5 % where the
     differences resolve 1e-4 fails, and so does a gradient off by a factor 100 that
     also jumps by a factor 100 under rounding while the cost it differentiates is
     smooth to 1e-6.
     """
-    unresolved = disagreement > AGREEMENT_TOLERANCE or wobble > GRADIENT_NOISE_TOLERANCE
+    unresolved = (
+        disagreement > AGREEMENT_TOLERANCE
+        or wobble > GRADIENT_NOISE_TOLERANCE
+        or spread > GRADIENT_NOISE_TOLERANCE
+    )
     if not unresolved and h > 1e-4 * length:  # rounding far below the agreement: see below
-        return False, max(disagreement, wobble)
+        return False, max(disagreement, wobble, spread)
     rounding = 2.0 * probe.cost_noise / (h * scale) if np.isfinite(h) else np.inf
     if not unresolved and rounding <= AGREEMENT_TOLERANCE:
-        return False, max(disagreement, wobble)
+        return False, max(disagreement, wobble, spread)
     implied = probe.cost_noise / (length * scale)
-    resolution = max(disagreement, rounding, min(wobble, WOBBLE_ALLOWANCE * implied))
+    resolution = max(disagreement, rounding, min(wobble, WOBBLE_ALLOWANCE * implied), spread)
     excused = not (error > NOISE_MARGIN * resolution)  # NaN: excused (no reference at all)
     return excused, resolution
 
@@ -715,8 +751,13 @@ def _directional(
     wobble = 0.0
     for y, g in probe.nudged:
         wobble = max(wobble, abs(float(M.inner(y, g, M.to_tangent(y, xi))) - analytic) / scale)
+    # and its rounding measured exactly: the same derivative in the moved problems
+    spread = 0.0
+    for phi, y, g in probe.isometric:
+        moved = float(M.inner(y, g, M.to_tangent(y, phi.tangent(xi))))
+        spread = max(spread, abs(moved - analytic) / scale)
     error = abs(analytic - reference) / scale
-    noisy, resolution = _decide(error, disagreement, wobble, h, scale, length, probe)
+    noisy, resolution = _decide(error, disagreement, wobble, h, scale, length, probe, spread)
     return GradientCheck(
         error=error,
         noisy=noisy,
@@ -725,7 +766,7 @@ def _directional(
         disagreement=disagreement,
         eps=h,
         off_tangent=off_tangent(M, x, grad),
-        gradient_noise=wobble,
+        gradient_noise=max(wobble, spread),
         resolution=resolution,
         point=point,
     )
@@ -902,10 +943,15 @@ def lorentz_boost(rng: np.random.Generator, n: int) -> Array:
     return rotation @ boost
 
 
-def random_isometry(M: Manifold, rng: np.random.Generator) -> Isometry:
-    """A random isometry of ``M``; on products, one per factor."""
+def random_isometry(M: Manifold, rng: np.random.Generator, orthogonal: bool = False) -> Isometry:
+    """A random isometry of ``M``; on products, one per factor.
+
+    ``orthogonal``: only maps that are orthogonal on the coordinates (no translation on
+    ℝⁿ, no boost on Hⁿ, ``A`` orthogonal on SPD), which keep the size of every
+    coordinate and so the rounding the points carry: the moved problem is as well
+    conditioned as the original (:class:`RoundingProbe`)."""
     if isinstance(M, Product):  # also SpecialEuclidean: rotation part and translation part
-        parts = [random_isometry(f, rng) for f in M.factors]
+        parts = [random_isometry(f, rng, orthogonal) for f in M.factors]
 
         def point(x: Array) -> Array:
             return M.join([p.point(xi) for p, xi in zip(parts, M.split(x), strict=True)])
@@ -917,6 +963,8 @@ def random_isometry(M: Manifold, rng: np.random.Generator) -> Isometry:
     if isinstance(M, Euclidean):
         n = M.point_shape[-1]
         q, b = random_orthogonal(rng, n), rng.standard_normal(n)
+        if orthogonal:
+            return Isometry(lambda x: x @ q.T, lambda v: v @ q.T, "rotation x -> Qx")
         return Isometry(lambda x: x @ q.T + b, lambda v: v @ q.T, "rigid motion x -> Qx + b")
     if isinstance(M, Sphere):
         q = random_orthogonal(rng, M.point_shape[0])
@@ -927,14 +975,16 @@ def random_isometry(M: Manifold, rng: np.random.Generator) -> Isometry:
         q1, q2 = (random_orthogonal(rng, M.n, special=True) for _ in range(2))
         return Isometry(lambda r: q1 @ r @ q2, lambda w: q2.T @ w @ q2, "R -> Q₁RQ₂")
     if isinstance(M, Hyperbolic):
-        lorentz = lorentz_boost(rng, M.n)
+        if orthogonal:  # a rotation of the spatial coordinates
+            lorentz = np.eye(M.n + 1)
+            lorentz[1:, 1:] = random_orthogonal(rng, M.n)
+        else:
+            lorentz = lorentz_boost(rng, M.n)
         return Isometry(lambda x: x @ lorentz.T, lambda v: v @ lorentz.T, "Lorentz boost")
     if isinstance(M, SPD):
-        a = (
-            random_orthogonal(rng, M.n)
-            @ np.diag(np.exp(rng.uniform(-0.5, 0.5, M.n)))
-            @ random_orthogonal(rng, M.n)
-        )
+        a = random_orthogonal(rng, M.n)
+        if not orthogonal:
+            a = a @ np.diag(np.exp(rng.uniform(-0.5, 0.5, M.n))) @ random_orthogonal(rng, M.n)
         return Isometry(lambda x: a @ x @ a.T, lambda v: a @ v @ a.T, "X -> AXAᵀ")
     if isinstance(M, Grassmann):
         q = random_orthogonal(rng, M.n)

@@ -278,13 +278,15 @@ def test_time_change_check_catches_a_wrong_lambda():
     assert wrong.failed and wrong.distance > 1e3 * TIME_CHANGE_DISTANCE_TOLERANCE, str(wrong)
 
 
+@pytest.mark.parametrize("orthogonal", [False, True], ids=["any", "orthogonal"])
 @pytest.mark.parametrize("entry", ENTRY_PARAMS)
-def test_isometries_are_isometries(entry):
+def test_isometries_are_isometries(entry, orthogonal):
     """The battery's own isometries: points to points, distances and norms kept,
-    tangents to tangents, and Φ(exp_x v) = exp_Φx(dΦ v)."""
+    tangents to tangents, and Φ(exp_x v) = exp_Φx(dΦ v); the orthogonal ones also keep
+    the size of the points' coordinates."""
     M = entry.manifold
     rng = case_rng("isometries", entry)
-    phi = random_isometry(M, rng)
+    phi = random_isometry(M, rng, orthogonal)
     x = M.random_point(rng, 4)
     v = 0.7 * unit_tangent(M, x, rng)
     y = M.exp(x, v)
@@ -296,6 +298,9 @@ def test_isometries_are_isometries(entry):
     np.testing.assert_allclose(M.inner(px, pv, pw), M.inner(x, v, w), rtol=1e-8, atol=1e-12)
     assert off_tangent(M, px, pw) < 1e-12
     assert np.max(M.dist(M.exp(px, pv), py)) < 1e-9
+    if orthogonal:
+        size = np.linalg.norm(x.reshape(len(x), -1), axis=1)
+        np.testing.assert_allclose(np.linalg.norm(px.reshape(len(x), -1), axis=1), size)
 
 
 def test_cases_are_repeatable_and_times_exact():
@@ -448,3 +453,24 @@ def test_gradient_problems_do_not_depend_on_the_run():
     np.testing.assert_array_equal(a.problem.data, b.problem.data)
     np.testing.assert_array_equal(a.points[0][1], b.points[0][1])
     assert str(a.spec) == str(b.spec)
+
+
+def test_the_gradient_rounding_is_measured_under_isometries():
+    """At a neighbour's optimum on unequal segments (SPD(3), degree 5) one point's analytic
+    derivative carries rounding beyond the tolerance -- up to 2e-5 of its scale, where the
+    gradient is small and its terms cancel -- that neither the cost's noise nor the
+    differences show (they may agree by chance).  The probe measures it as the spread of
+    the same derivative in the problem moved by exact orthogonal isometries; checks of the
+    library's gradient are excused by it and fail none, and at the well-conditioned start
+    the spread is rounding."""
+    from properties_battery import FRAMES, GRADIENT_NOISE_TOLERANCE, SMALL_SAMPLES
+
+    case = gradient_problem(ENTRIES["SPD3"], 5, 0, 1, SMALL_SAMPLES, FRAMES, 0.3, True, REGIMES)
+    (first, start), (second, optimum) = case.points
+    assert (first, second) == ("initial", "optimised")
+    checks = pointwise_check(case.problem, optimum, case_rng("spread"))
+    assert max(c.gradient_noise for c in checks.checks) > GRADIENT_NOISE_TOLERANCE
+    assert not checks.failures
+    assert any(c.noisy and c.resolution == c.gradient_noise > c.disagreement for c in checks.checks)
+    at_start = pointwise_check(case.problem, start, case_rng("spread"))
+    assert max(c.gradient_noise for c in at_start.checks) < 1e-9
