@@ -592,9 +592,9 @@ def _chain_solve(
     if maps.tables is not None and ENABLED and ready():
         # one compiled pass for the tabulated maps (the loop below costs a few µs a step)
         s = np.empty(b.shape)
-        width = np.empty((2, max(u, 1), b.shape[1]))
+        scratch = np.empty((2, max(u, 1), b.shape[1]))
         forward, backward = (writable(table) for table in maps.tables)
-        _chain_sweeps(writable(factor), forward, backward, writable(b), s, width)
+        _chain_sweeps(writable(factor), forward, backward, writable(b), s, scratch)
         return s.reshape(points.shape[:1] + tuple(points.shape[1:]))
     w = np.empty(b.shape)
     window = b[:0]  # w_{j-k}, ..., w_{j-1}, at points[j - 1]
