@@ -567,9 +567,9 @@ class RoundingProbe:
       that keep every coordinate's size (:func:`random_isometry` with ``orthogonal``): in
       exact arithmetic its derivative along dΦξ is the original's along ξ, so how far the
       two differ is the analytic derivative's own rounding.  A cost can be smooth to its
-      rounding while the gradient's is far larger: on segments of 1e-4 with λ = 1e9 the
-      acceleration's weights (∝ length⁻³) multiply the maps' floor in every gradient
-      component (SPD(3), degree 5: components of 116 moved by 0.7–1.8);
+      rounding while the gradient's is far larger: near an optimum the gradient is small
+      and its terms cancel, on short segments weighted ∝ length⁻³ (SPD(3), degree 5,
+      unequal segments: up to 4.5e-5 of a check's scale, against a tolerance of 1e-5);
     * :attr:`cost_noise` -- the absolute rounding noise σ of the cost: the larger of
       :func:`cost_rounding`'s expectation and the RMS of four measured second differences
       ``(F(x+δ) + F(x-δ) - 2F(x))/√6`` along random tangents (one sample may vanish by
@@ -664,9 +664,9 @@ def _decide(
     :class:`RoundingProbe`), or differs by as much between the problem and its copies
     moved by exact isometries (``spread``), or -- at steps below 1e-4 of the length
     scale, where that is possible -- the reference's expected rounding error exceeds the
-    agreement tolerance
-    (the differences then agree by chance).  An unresolved check is *noisy* (not counted) unless its
-    error exceeds :data:`NOISE_MARGIN` times its resolution, the largest of
+    agreement tolerance (the differences then agree by chance).  An unresolved check is
+    *noisy* (not counted) unless its error exceeds :data:`NOISE_MARGIN` times its
+    resolution, the largest of
 
     * the disagreement of the two differences,
     * the reference's expected rounding error ``2σ/h`` (``σ`` the cost's measured
@@ -978,9 +978,10 @@ def random_isometry(M: Manifold, rng: np.random.Generator, orthogonal: bool = Fa
         if orthogonal:  # a rotation of the spatial coordinates
             lorentz = np.eye(M.n + 1)
             lorentz[1:, 1:] = random_orthogonal(rng, M.n)
+            name = "spatial rotation"
         else:
-            lorentz = lorentz_boost(rng, M.n)
-        return Isometry(lambda x: x @ lorentz.T, lambda v: v @ lorentz.T, "Lorentz boost")
+            lorentz, name = lorentz_boost(rng, M.n), "Lorentz boost"
+        return Isometry(lambda x: x @ lorentz.T, lambda v: v @ lorentz.T, name)
     if isinstance(M, SPD):
         a = random_orthogonal(rng, M.n)
         if not orthogonal:

@@ -449,25 +449,20 @@ def test_rotation_vector_transport_moves_a_frame_along_a_chain(n):
 
 
 def test_rotation_spline_converges_in_few_iterations():
-    """Interpolating 20 rotations 0.35 rad apart (the peers' benchmark): the preconditioner
-    relates the points' tangent spaces by parallel transport, and L-BFGS converges in 4
-    iterations.  With the projection (the identity on body-frame skew matrices, which turns
-    vectors by half the angle between the points) it took 9, converging linearly."""
+    """Interpolating 20 rotations about 0.5 rad apart (the walk the kernels' compiler fits,
+    as the peers' benchmark's): the preconditioner relates the points' tangent spaces by
+    parallel transport, and L-BFGS converges in 4 iterations.  With the projection (the
+    identity on body-frame skew matrices, which turns vectors by half the angle between
+    the points) it took 9, converging linearly."""
     from casteljau import Rotations, interpolate
+    from casteljau.manifolds._compile_kernels import rotation_walk
 
     class ProjectedRotations(Rotations):
         vector_transport = Manifold.vector_transport
 
-    rng = np.random.default_rng(0)
-    t = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 1.5, 19))])
-    steps = 0.6 * rng.standard_normal((19, 3)) / np.sqrt(3)
-    SO3 = Rotations(3)
-    data = [np.eye(3)]
-    for v in steps:
-        skew = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-        data.append(SO3.exp(np.eye(3), skew) @ data[-1])
-    parallel = interpolate(SO3, np.array(data), t)
-    projected = interpolate(ProjectedRotations(3), np.array(data), t)
+    data, t = rotation_walk()
+    parallel = interpolate(Rotations(3), data, t)
+    projected = interpolate(ProjectedRotations(3), data, t)
     assert parallel.converged and projected.converged
     assert parallel.iterations <= 5 < projected.iterations
     np.testing.assert_allclose(parallel.cost, projected.cost, rtol=1e-12)

@@ -439,6 +439,7 @@ class FlatPreconditioner:
     """
 
     def __init__(self, model: FlatModel, lam: float):
+        self._maps: _NeighbourMaps | None = None  # of the last points (_neighbour_maps)
         self.n_free = model.n_free
         self.coordinates = M = model.coordinates
         #: :math:`H_y` in upper band storage: ``H`` itself unless ``K = 2`` fitting
@@ -552,7 +553,7 @@ class FlatPreconditioner:
         """The neighbour maps at ``x``, kept for the next call at the same points: a solver
         applies the preconditioner two or three times at each iterate (the decrement, the
         direction, the scaling of the next one)."""
-        kept = getattr(self, "_maps", None)
+        kept = self._maps
         if kept is not None and kept.manifold is manifold and np.array_equal(kept.points, x):
             return kept
         self._maps = _NeighbourMaps(manifold, x.copy())

@@ -367,10 +367,10 @@ class Rotations(Manifold):
     def vector_transport(
         self, x: ArrayLike, y: ArrayLike, v: ArrayLike, *, ambient: bool = False
     ) -> Array:
-        r"""Parallel transport along the geodesic, :math:`W \mapsto E^	op W E` with
-        :math:`E = \exp(	frac12\log(x^	op y))` (:meth:`transport`), also as the ambient map.
+        r"""Parallel transport along the geodesic, :math:`W \mapsto E^\top W E` with
+        :math:`E = \exp(\tfrac12\log(x^\top y))` (:meth:`transport`), also as the ambient map.
 
-        The conjugation is orthogonal on all :math:`n	imes n` matrices, and its inverse is
+        The conjugation is orthogonal on all :math:`n\times n` matrices, and its inverse is
         the transport back, so a chain of them moves a frame along the curve.  The
         projection (the identity on the skew matrices of the body frame) turns every
         vector by half the angle between the points, a first-order error that the
