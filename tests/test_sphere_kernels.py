@@ -217,6 +217,45 @@ def test_fused_bezier_matches_the_tree_level_by_level(dim, degree, monkeypatch):
     assert np.all(grad[8] == 0.0) and np.all(grad[:8] != 0.0)
 
 
+@pytest.mark.parametrize("dim", [2, 4])
+@pytest.mark.parametrize("degree", [1, 2, 3, 5])
+def test_fused_velocity_is_the_forward_differential_level_by_level(dim, degree, monkeypatch):
+    from casteljau.curve import point_and_velocity
+
+    rng = np.random.default_rng(20 * dim + degree)
+    S = Sphere(dim)
+    centres = S.random_point(rng, (9, 1))
+    spread = rng.uniform(0.01, 0.8)
+    control = S.project(centres + spread * rng.standard_normal((9, degree + 1, dim + 1)))
+    control[2, 1] = control[2, 0]  # a zero-length geodesic: the series branch
+    segment = rng.integers(0, 9, 700)
+    u = rng.uniform(-0.3, 1.3, 700)
+    h = rng.uniform(0.1, 5.0, 700)
+    points, velocity = S.fused_velocity(control, segment, u)
+    # the points are fused_bezier's, bit for bit: the curve's own call and the resampling
+    # of `casteljau fit` agree exactly
+    assert np.array_equal(points, S.fused_bezier(control, segment, u)[0])
+    at, per_time = point_and_velocity(S, control, segment, u, h)
+    assert np.array_equal(at, points)
+    np.testing.assert_array_equal(per_time, (1.0 / h)[:, None] * velocity)
+    assert np.allclose(np.einsum("ij,ij->i", points, velocity), 0.0, atol=1e-13)  # tangent
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    assert S.fused_velocity(control, segment, u) is None
+    at_np, per_time_np = point_and_velocity(S, control, segment, u, h)
+    np.testing.assert_allclose(at, at_np, rtol=0, atol=1e-13)
+    scale = np.abs(per_time_np).max()
+    np.testing.assert_allclose(per_time, per_time_np, rtol=0, atol=1e-12 * scale)
+    # and the derivative itself: central differences of the points in u, at two steps
+    # whose errors shrink as h² (not a comparison of two codes only)
+    monkeypatch.setattr(kernels, "AVAILABLE", True)
+    errors = []
+    for step in (1e-4, 5e-5):
+        ahead = S.fused_bezier(control, segment, u + step)[0]
+        behind = S.fused_bezier(control, segment, u - step)[0]
+        errors.append(np.abs((ahead - behind) / (2 * step) - velocity).max())
+    assert errors[1] < 0.3 * errors[0] and errors[1] < 1e-3 * max(1.0, np.abs(velocity).max())
+
+
 def test_fused_bezier_raises_on_antipodal_control_points():
     S = Sphere(2)
     rng = np.random.default_rng(4)

@@ -122,8 +122,13 @@ def point_and_velocity(
     r"""Points and velocities :math:`dB/dt` of composite curves at local times ``u`` of
     ``segment`` (segments of length ``h``, one per evaluation), by De Casteljau with the
     differential of every geodesic carried along (:meth:`BezierCurve._point_and_velocity`;
-    ``control`` may stack the segments of many curves)."""
+    ``control`` may stack the segments of many curves).  With the manifold's compiled
+    trees (:meth:`~casteljau.manifolds.Manifold.fused_velocity`) the points are bit for
+    bit those of :func:`bezier_with_adjoint`."""
     M = manifold
+    fused = M.fused_velocity(control, segment, u)
+    if fused is not None:
+        return fused[0], M.expand(1.0 / h) * fused[1]
     level = gather_control(control, segment)
     velocity = None
     for _ in range(control.shape[1] - 1):
@@ -134,6 +139,19 @@ def point_and_velocity(
         velocity = M.differential_geodesic(a, b, uu, xi, eta, rate=np.ones(uu.shape))
         level = M.geodesic(a, b, uu)
     return level[0], M.expand(1.0 / h) * velocity[0]
+
+
+def points_and_velocities(
+    manifold: Manifold, control: Array, segment: Array, u: Array, h: Array
+) -> tuple[Array, Array]:
+    """Points exactly as :func:`bezier_with_adjoint` computes them (and so the curve's
+    call), and velocities :math:`dB/dt` as :func:`point_and_velocity`: one pass of the
+    manifold's compiled trees when it has them, else the two."""
+    fused = manifold.fused_velocity(control, segment, u)
+    if fused is not None:
+        return fused[0], manifold.expand(1.0 / h) * fused[1]
+    points = bezier_with_adjoint(manifold, control, segment, u)[0]
+    return points, point_and_velocity(manifold, control, segment, u, h)[1]
 
 
 def gather_control(control: Array, segment: Array) -> Array:

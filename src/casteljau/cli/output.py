@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..convert import EARTH_RADIUS_KM
-from ..curve import BezierCurve, point_and_velocity
+from ..curve import BezierCurve, points_and_velocities
 from ..io import write_atomically
 from . import checks, tables
 from .checks import UsageError
@@ -71,8 +71,6 @@ def evaluate_all(curves, times, owner):
     compiled trees take calls of at least 16 evaluations, as 101 samples or 6-hourly
     tracks resampled hourly are), else to rounding.
     """
-    from ..curve import bezier_with_adjoint
-
     manifold = curves[0].manifold
     knots = [np.asarray(c.knots) for c in curves]
     n_knots = np.array([len(k) for k in knots])
@@ -91,9 +89,8 @@ def evaluate_all(curves, times, owner):
     speed = np.empty(len(times))
     for start in range(0, len(times), _CHUNK):
         chunk = slice(start, start + _CHUNK)
-        s, v = segment[chunk], u[chunk]
-        points[chunk] = bezier_with_adjoint(manifold, control, s, v)[0]
-        at, velocity = point_and_velocity(manifold, control, s, v, h[chunk])
+        at, velocity = points_and_velocities(manifold, control, segment[chunk], u[chunk], h[chunk])
+        points[chunk] = at
         speed[chunk] = manifold.norm(at, velocity)
     return points, speed
 

@@ -44,15 +44,19 @@ def rotation_walk(m: int = 20):
 
 
 def exercise() -> None:
-    """The fits whose calls reach every kernel: λ by GCV, a fixed λ and interpolation, on
-    S² and on SO(3)."""
+    """The calls that reach every kernel: fits with λ by GCV, a fixed λ and interpolation,
+    and the speeds of a resampled curve (as ``casteljau fit`` writes them), on S² and on
+    SO(3)."""
+    import numpy as np
+
     from .. import fit, interpolate
     from .rotations import Rotations
     from .sphere import Sphere
 
     for manifold, (points, t) in [(Sphere(2), sphere_walk()), (Rotations(3), rotation_walk())]:
         fit(manifold, points, t)
-        fit(manifold, points, t, lam=10.0)
+        curve = fit(manifold, points, t, lam=10.0).curve
+        curve.speed(np.linspace(*curve.domain, 101))
         interpolate(manifold, points, t)
 
 

@@ -329,6 +329,56 @@ def tree_adjoint_kernel(segment, u, nodes, units, scalars, w, grad):  # pragma: 
                 grad[k, j, i] += w[j, b, i]
 
 
+@kernel
+def tree_velocity_kernel(u, nodes, units, scalars, velocity):  # pragma: no cover - compiled
+    r"""Forward differential through the trees of ``tree_level_kernel``: ``dB/du`` per node.
+
+    ``velocity`` ``(L, S, n)`` holds zeros at the control points (its first ``K + 1``
+    nodes) on entry; every geodesic node gets :math:`D_a g[\dot a] + D_b g[\dot b] +
+    \partial_u g` in the closed form of ``Sphere.differential_geodesic``: the components of
+    the end points' velocities along the geodesic (``ξ`` along ``û`` at ``a``, ``η`` along
+    ``ġ(1) = cos d û - sin d a`` at ``b``) get the linear weights, the normal parts
+    ``sin(d s)/sin d``, and the tangential sum plus ``d`` (the rate of ``u``) rides on
+    ``ġ(u) = cos(ud) û - sin(ud) a``.  The last node's velocity is the curve's ``dB/du``.
+    """
+    count, n = nodes.shape[1], nodes.shape[2]
+    width = nodes.shape[0] - units.shape[0]
+    below = 0
+    size = width - 1
+    while size > 0:
+        for j in range(size):
+            a = below + j
+            node = a + size + 1
+            g = node - width
+            for b in range(count):
+                t = u[b]
+                cos_d = scalars[0, g, b]
+                sin_d = scalars[1, g, b]
+                d = scalars[2, g, b]
+                cos_td = scalars[3, g, b]
+                sin_td = scalars[4, g, b]
+                xi_along = 0.0
+                eta_along = 0.0
+                for i in range(n):
+                    e = units[g, b, i]
+                    p = nodes[a, b, i]
+                    xi_along += velocity[a, b, i] * e
+                    eta_along += velocity[a + 1, b, i] * (cos_d * e - sin_d * p)
+                r_x = _sin_ratio(sin_d * cos_td - cos_d * sin_td, d, sin_d, 1.0 - t)
+                r_y = _sin_ratio(sin_td, d, sin_d, t)
+                along = (1.0 - t) * xi_along + t * eta_along + d
+                for i in range(n):
+                    e = units[g, b, i]
+                    p = nodes[a, b, i]
+                    xi_normal = velocity[a, b, i] - xi_along * e
+                    eta_normal = velocity[a + 1, b, i] - eta_along * (cos_d * e - sin_d * p)
+                    velocity[node, b, i] = (
+                        r_x * xi_normal + r_y * eta_normal + along * (cos_td * e - sin_td * p)
+                    )
+        below += size + 1
+        size -= 1
+
+
 class KernelTape:
     """The tape of a compiled geodesic: flattened inputs and forward quantities."""
 
@@ -405,17 +455,14 @@ def second_differences(left, centre, right, weight, gradient: bool):
     return total, (g_left, g_centre, g_right)
 
 
-def bezier(control, segment, u):
-    """Compiled :func:`casteljau.curve.bezier_with_adjoint` on the sphere: ``(points, backward)``.
-
-    The trees of all evaluations level by level (``tree_levels``): per level NumPy's
-    vectorised ``arctan2``, ``cos`` and ``sin`` for the angles between compiled passes for
-    the frames and the points; the backward pass in one compiled loop.
-    """
+def _trees(control, segment, u):
+    """The De Casteljau trees of every evaluation, level by level (``tree_levels``):
+    ``(segment, u, nodes, units, scalars)`` as ``tree_level_kernel`` and the adjoint and
+    velocity kernels take them."""
     control = np.asarray(control, dtype=float)
     segment = writable(segment, np.int64)
     u = writable(u)
-    n_segments, width, n = control.shape
+    width, n = control.shape[1:]
     count = len(u)
     geodesics = width * (width - 1) // 2
     nodes = np.empty((width + geodesics, count, n))
@@ -431,6 +478,18 @@ def bezier(control, segment, u):
         scalars[2:],
     ):
         raise ValueError(ANTIPODAL_MESSAGE)
+    return segment, u, nodes, units, scalars
+
+
+def bezier(control, segment, u):
+    """Compiled :func:`casteljau.curve.bezier_with_adjoint` on the sphere: ``(points, backward)``.
+
+    The trees of all evaluations level by level (``tree_levels``): per level NumPy's
+    vectorised ``arctan2``, ``cos`` and ``sin`` for the angles between compiled passes for
+    the frames and the points; the backward pass in one compiled loop.
+    """
+    n_segments, width, n = np.shape(control)
+    segment, u, nodes, units, scalars = _trees(control, segment, u)
 
     def backward(cotangent):
         w = np.zeros(nodes.shape)
@@ -440,3 +499,14 @@ def bezier(control, segment, u):
         return grad
 
     return nodes[-1].copy(), backward
+
+
+def bezier_velocity(control, segment, u):
+    """Compiled :meth:`Sphere.fused_velocity`: the points of :func:`bezier` (the same
+    trees) and ``dB/du``, forward through the trees in one compiled pass."""
+    width = np.shape(control)[1]
+    segment, u, nodes, units, scalars = _trees(control, segment, u)
+    velocity = np.empty(nodes.shape)
+    velocity[:width] = 0.0  # the control points do not move with u
+    tree_velocity_kernel(u, nodes, units, scalars, velocity)
+    return nodes[-1].copy(), velocity[-1].copy()

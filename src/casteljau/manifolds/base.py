@@ -465,6 +465,18 @@ class Manifold(ABC):
         """
         return None
 
+    def fused_velocity(self, control: Array, segment: Array, u: Array) -> tuple | None:
+        r"""Optional fast path of points and velocities of a composite curve.
+
+        Arguments as for :meth:`fused_bezier`.  Returns ``(points, velocity)``: the points
+        exactly as :meth:`fused_bezier` computes them (the same trees, bit for bit) and
+        :math:`dB/du` at them ``(S, *point_shape)``, the forward differential of the trees
+        (:func:`casteljau.curve.point_and_velocity`), in compiled passes.  ``None`` (the
+        default): no fast path, :func:`casteljau.curve.point_and_velocity` composes
+        :meth:`differential_geodesic` level by level.
+        """
+        return None
+
     def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
         """How far ``y`` is from the cut locus of ``x`` (0 on it), one value per pair.
 

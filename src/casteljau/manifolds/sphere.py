@@ -171,6 +171,14 @@ class Sphere(Manifold):
             return None
         return _kernels.bezier(control, segment, u)
 
+    def fused_velocity(self, control, segment, u):
+        # the trees of fused_bezier and one compiled forward pass of the closed-form
+        # differential_geodesic through them (tests compare with the level-by-level path)
+        control = np.asarray(control)
+        if not _kernels.usable() or control.ndim != 3 or len(u) < _kernels.MIN_TREE:
+            return None
+        return _kernels.bezier_velocity(control, segment, u)
+
     def cut_locus_margin(self, x: ArrayLike, y: ArrayLike) -> Array:
         """``π - d(x, y)``: the cut locus of ``x`` is its antipode."""
         return np.pi - self.dist(x, y)
