@@ -236,7 +236,7 @@ def batch_memory(manifold, tracks, batch_size: int) -> float:
         list(range(len(items))),
         list(range(len(items))),
         {"lam": LAM},
-        False,
+        "results",
         False,
     )
     _, peak = tracemalloc.get_traced_memory()

@@ -155,6 +155,28 @@ def test_process_pool_equals_in_process(expected):
     assert_same(results, expected)
 
 
+@pytest.mark.parametrize("workers", [1, 2])
+def test_curves_only_are_the_results_curves_bit_for_bit(workers, expected, tmp_path):
+    tracks = [*TRACKS, ([0.0], TRACKS[0][1][:1])]  # and a refused track: still its error
+    curves = fit_many(S2, tracks, batch_size=3, workers=workers, progress=False,
+                      return_results="curves")  # fmt: skip
+    assert isinstance(curves[-1], TrackError)
+    for curve, result in zip(curves, expected, strict=False):
+        assert type(curve) is casteljau.BezierCurve
+        s = np.linspace(*result.curve.domain, 17)
+        assert np.array_equal(curve(s), result.curve(s))
+        assert np.array_equal(curve.control_points, result.curve.control_points)
+    if workers == 1:  # with out=: the rows hold the whole results' summaries, as ever
+        pytest.importorskip("pyarrow")
+        kept = fit_many(S2, tracks[:3], workers=1, progress=False, out=tmp_path / "r",
+                        return_results="curves")  # fmt: skip
+        frame = casteljau.read_results(tmp_path / "r")
+        assert [type(c).__name__ for c in kept] == ["BezierCurve"] * 3
+        assert list(frame.cost) == [r.cost for r in expected[:3]]
+    with pytest.raises(ValueError, match="return_results must be"):
+        fit_many(S2, TRACKS, return_results="curve")
+
+
 class DieOnce:
     """A callback that kills the first process that calls it (the flag file says so)."""
 

@@ -195,7 +195,9 @@ def _fit_all(args, manifold, tracks):
             scheduler=args.scheduler,
             out=args.results,
             resume=args.resume,
-            return_results=True,
+            # the resampling needs the curves only (a quarter of a result to send back);
+            # --curves saves each result's summary too
+            return_results=True if args.curves is not None else "curves",
             as_completed=True,
             progress=False,  # the command's own progress counts the skipped tracks too
             lam=args.lam,

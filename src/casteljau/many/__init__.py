@@ -63,7 +63,7 @@ from typing import Any
 
 import numpy as np
 
-from ..fit import fit
+from ..fit import FitResult, fit
 from ..manifolds.base import Manifold
 from ..validation import check_callback, check_keywords, solver_option_names
 from .executors import Payload, in_process, local_pool, on_dask, start_server
@@ -137,7 +137,7 @@ def fit_many(
     progress: bool | float = True,
     out: str | os.PathLike | None = None,
     resume: bool = False,
-    return_results: bool | None = None,
+    return_results: bool | str | None = None,
     retries: int = 2,
     id_column: Any = None,
     time_column: Any = None,
@@ -212,11 +212,12 @@ def fit_many(
         done: the same input would fail the same way.  While a run writes to ``out``,
         another that tries to is refused (``RuntimeError`` naming the directory and the
         process holding it).
-    return_results : bool, optional
+    return_results : bool or "curves", optional
         Keep the :class:`~casteljau.FitResult`\ s (default: yes without ``out``, no
-        with it: a result holds its problem, tens of kB a track).  When not kept, the
-        entry of a fitted track is ``None`` (its row is in ``out``); errors are still
-        returned.
+        with it: a result holds its problem, tens of kB a track).  ``"curves"``: keep
+        only each result's :class:`~casteljau.BezierCurve` (a quarter of the size, and
+        the workers send no more).  When not kept, the entry of a fitted track is
+        ``None`` (its row is in ``out``); errors are still returned.
     retries : int
         How often a batch whose local worker process died is run again (Dask retries
         tasks by itself; this is also passed to ``client.submit``).
@@ -230,8 +231,9 @@ def fit_many(
     Returns
     -------
     list or iterator
-        Per track a :class:`~casteljau.FitResult`, a :class:`TrackError`, or ``None``
-        (see ``return_results`` and ``resume``).  Ids must be unique (``ValueError``).
+        Per track a :class:`~casteljau.FitResult` (a :class:`~casteljau.BezierCurve`
+        with ``return_results="curves"``), a :class:`TrackError`, or ``None`` (see
+        ``return_results`` and ``resume``).  Ids must be unique (``ValueError``).
 
     Raises
     ------
@@ -293,6 +295,12 @@ def fit_many(
         )
     if resume and out is None:
         raise ValueError("resume=True continues the results in out=: give out=DIR")
+    if not (
+        return_results is None or isinstance(return_results, bool) or return_results == "curves"
+    ):
+        raise ValueError(
+            f"return_results must be True, False, None or 'curves', got {return_results!r}"
+        )
     frame_options = {
         "id_column": id_column,
         "time_column": time_column,
@@ -354,6 +362,7 @@ def _start(manifold, raw, fit_options, writer, return_results, total, **settings
         fit_options,
         writer=writer,
         return_results=bool(return_results),
+        curves_only=return_results == "curves",
         **{**settings, "progress": Progress(total, settings["progress"])},
     )
     return run
@@ -410,7 +419,10 @@ class _Run:
                         digest=digest)  # fmt: skip
 
     def _payload(self, limit_threads: bool) -> Payload:
-        rows = self.writer is not None and not self.return_results
+        if self.writer is not None:  # rows, or results to make rows of here
+            send = "results" if self.return_results else "rows"
+        else:
+            send = "curves" if self.curves_only else "results"
 
         def payload(batch: Batch) -> tuple:
             return (
@@ -419,7 +431,7 @@ class _Run:
                 [t.track_id for t in batch.tracks],
                 [t.position for t in batch.tracks],
                 {**self.fit_options, **batch.options},
-                rows,
+                send,
                 limit_threads,
             )
 
@@ -529,6 +541,8 @@ class _Run:
                         failed += 1
                     elif not self.return_results:
                         result = None
+                    elif self.curves_only and isinstance(result, FitResult):
+                        result = result.curve  # the row (with out=) is made from the result
                     done.append((track, result))
                 if self.writer is not None:
                     self.writer.write(rows)  # before the results are handed out: none is lost

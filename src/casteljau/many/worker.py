@@ -55,15 +55,17 @@ def run_batch(
     ids: list[Any],
     positions: list[int],
     options: dict,
-    rows: bool,
+    send: str,
     limit_threads: bool,
 ) -> list:
     """Fit one batch with :func:`~casteljau.fit_batch`; one outcome per track.
 
-    An outcome is the :class:`FitResult` or a :class:`TrackError`, or with ``rows``
-    the row of :func:`casteljau.results_store.result_row` (much smaller to send back
-    than a result).  Never raises: a batch that fails as a whole gives each of its
-    tracks the error.  Pure (it only computes), so a scheduler may run it twice.
+    An outcome is a :class:`TrackError` or, as ``send`` says, the :class:`FitResult`
+    (``"results"``), its curve (``"curves"``) or the row of
+    :func:`casteljau.results_store.result_row` (``"rows"``); curves and rows are much
+    smaller to send back than results.  Never raises: a batch that fails as a whole
+    gives each of its tracks the error.  Pure (it only computes), so a scheduler may run
+    it twice.
     """
     with _thread_limit(limit_threads):
         try:
@@ -86,7 +88,9 @@ def run_batch(
                 track_id, f"fit_batch returned {type(outcome).__name__}", "TypeError"
             )
         converted.append(outcome)
-    if not rows:
+    if send == "curves":
+        return [o.curve if isinstance(o, FitResult) else o for o in converted]
+    if send != "rows":
         return converted
     from ..results_store import result_row
 
