@@ -63,3 +63,19 @@ def test_fit_is_not_imported_by_what_it_uses():
     graph = {module_name(p): imports_of(p) for p in PACKAGE.rglob("*.py")}
     for helper in ("lam_search", "starts", "result", "baselines", "blended", "influence"):
         assert "casteljau.fit" not in graph[f"casteljau.{helper}"], helper
+
+
+def test_importing_casteljau_and_its_command_imports_no_heavy_library():
+    # scipy is half of `import casteljau` and numba's start-up a second: the package and its
+    # command import them where they are used, so `casteljau --help`, reading and writing
+    # curves, and the main process of `casteljau fit` (which resamples) do without them
+    import subprocess
+    import sys
+
+    heavy = ["dask", "distributed", "matplotlib", "numba", "pandas", "pyarrow", "scipy"]
+    code = (
+        "import sys, casteljau, casteljau.cli; "
+        f"print(sorted({{m.split('.')[0] for m in sys.modules}} & set({heavy!r})))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "[]"

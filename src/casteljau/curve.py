@@ -10,13 +10,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import sparse
 
 from .manifolds.base import Array, Manifold, adjoint_with_tape
 from .validation import as_real_array, check_count, frozen, validate_knots
+
+if TYPE_CHECKING:  # imported where used: see casteljau.preconditioner
+    from scipy import sparse
 
 
 def locate(knots: Array, t: ArrayLike) -> tuple[Array, Array]:
@@ -166,6 +169,8 @@ def segment_sum_matrix(segment: Array, n_segments: int) -> sparse.csr_matrix:
     than ``numpy.add.at`` for the backward pass's scatter.
     """
     count = len(segment)
+    from scipy import sparse
+
     return sparse.csr_matrix(
         (np.ones(count), (segment, np.arange(count))), shape=(n_segments, count)
     )

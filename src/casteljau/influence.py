@@ -28,7 +28,6 @@ from __future__ import annotations
 from functools import cached_property
 
 import numpy as np
-from scipy import sparse
 
 from .bernstein import bernstein
 from .manifolds._compiled import kernel, writable
@@ -79,6 +78,8 @@ def _data_windows(model: FlatModel) -> tuple[Array, Array]:
     entries = bernstein(K, model.data_u)[:, :, None] * model.weight[values]  # (m, K + 1, 2)
     m = len(values)
     rows = np.broadcast_to(np.arange(m)[:, None, None], entries.shape)
+    from scipy import sparse
+
     E = sparse.csr_matrix(
         (entries.ravel(), (rows.ravel(), model.index[values].ravel())), shape=(m, model.n_y)
     )

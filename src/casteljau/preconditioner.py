@@ -77,11 +77,10 @@ Across tangent spaces the preconditioner is
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy import sparse
-from scipy.linalg import LinAlgError
-from scipy.linalg.lapack import dpbtrf, dpbtrs
-from scipy.sparse.linalg import LinearOperator, splu
+from numpy.linalg import LinAlgError  # scipy.linalg's is this one
 
 from .bernstein import bernstein
 from .curve import C1Layout
@@ -89,6 +88,14 @@ from .manifolds._compiled import ENABLED, kernel, ready, writable
 from .manifolds.base import Array, Manifold
 from .manifolds.power import Power
 from .manifolds.product import Product
+
+if TYPE_CHECKING:
+    from scipy import sparse
+    from scipy.sparse.linalg import LinearOperator
+
+# scipy is imported where it is first used, not with casteljau: it is half the time of
+# ``import casteljau``, and a process that only reads, resamples or writes curves (the
+# main process of ``casteljau fit``) needs none of it.
 
 #: The ridge added to ``H``, relative to its mean diagonal.
 RIDGE = 1e-10
@@ -99,6 +106,8 @@ def banded_cholesky(band: Array) -> Array:
     storage: LAPACK's ``pbtrf``, as ``scipy.linalg.cholesky_banded`` calls it, without that
     function's per-call wrapping (a λ search factors hundreds of small bands).
     ``LinAlgError`` where the matrix is not positive definite."""
+    from scipy.linalg.lapack import dpbtrf
+
     factor, info = dpbtrf(band, lower=0)
     if info != 0:
         raise LinAlgError(f"banded matrix not positive definite (LAPACK pbtrf info {info})")
@@ -107,6 +116,8 @@ def banded_cholesky(band: Array) -> Array:
 
 def banded_solve(factor: Array, b: Array) -> Array:
     r""":math:`(U^\top U)^{-1} b` for the factor ``U`` of :func:`banded_cholesky` (``pbtrs``)."""
+    from scipy.linalg.lapack import dpbtrs
+
     x, info = dpbtrs(factor, b, lower=0)
     if info != 0:
         raise LinAlgError(f"banded solve failed (LAPACK pbtrs info {info})")
@@ -142,6 +153,8 @@ def flat_layout(layout: C1Layout) -> tuple[Array, Array, sparse.csr_matrix | Non
         seg, j = np.nonzero(layout.stored)
         z_to_v = np.empty(n_free, dtype=int)
         z_to_v[layout.source[seg, j]] = seg * K + j
+        from scipy import sparse
+
         rows = np.repeat(np.arange(n_free), 2)
         M = sparse.csr_matrix(
             (weight[z_to_v].ravel(), (rows, index[z_to_v].ravel())), shape=(n_free, n + 2)
@@ -394,6 +407,8 @@ def _to_coordinates(index: Array, weight: Array, starts: Array, blocks: Array, n
 
 def _banded_upper(matrix: sparse.spmatrix) -> Array:
     """Upper band storage ``ab[u + i - j, j] = A[i, j]`` of a symmetric sparse matrix."""
+    from scipy import sparse
+
     coo = sparse.csr_matrix(matrix).tocoo()  # duplicates summed
     upper = coo.row <= coo.col
     row, col = coo.row[upper], coo.col[upper]
@@ -405,6 +420,8 @@ def _banded_upper(matrix: sparse.spmatrix) -> Array:
 
 def _band_to_sparse(band: Array) -> sparse.csr_matrix:
     """The symmetric sparse matrix of an upper band ``band[u + i - j, j] = A[i, j]``."""
+    from scipy import sparse
+
     u, n = band.shape[0] - 1, band.shape[1]
     offsets = np.arange(u, -1, -1)
     upper = sparse.dia_matrix((band, offsets), shape=(n, n))
@@ -491,6 +508,8 @@ class FlatPreconditioner:
         fitting, where ``H`` is dense, a :class:`~scipy.sparse.linalg.LinearOperator`
         :math:`M^{-\top} H_y M^{-1}` (``H @ v`` works on both).
         """
+        from scipy.sparse.linalg import LinearOperator, splu
+
         M = self.coordinates
         H_y = _band_to_sparse(self.band)
         if M is None:

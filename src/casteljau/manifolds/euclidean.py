@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import sparse
 
 from ..bernstein import bernstein
 from .base import Array, Manifold
+
+if TYPE_CHECKING:  # imported where used: see casteljau.preconditioner
+    from scipy import sparse
 
 
 class Euclidean(Manifold):
@@ -147,6 +151,8 @@ class Euclidean(Manifold):
         u_float = np.asarray(u, dtype=float)
         columns = np.asarray(segment)[:, None] * width + np.arange(width)
         rows = np.repeat(np.arange(len(u_float)), width)
+        from scipy import sparse
+
         evaluation = sparse.csr_matrix(
             (bernstein(width - 1, u_float).ravel(), (rows, columns.ravel())),
             shape=(len(u_float), n * width),
