@@ -191,6 +191,17 @@ def test_no_fused_second_differences_with_numba_switched_off():
     assert printed_without_numba(code) == ["False", "None"]
 
 
+def random_control(rng, S, degree, n_segments=9):
+    """Control points of ``n_segments`` random Bézier segments on ``S``, clustered at a
+    random spread, with one zero-length geodesic (the kernels' series branch)."""
+    centres = S.random_point(rng, (n_segments, 1))
+    spread = rng.uniform(0.01, 0.8)
+    shape = (n_segments, degree + 1, *S.point_shape)
+    control = S.project(centres + spread * rng.standard_normal(shape))
+    control[2, 1] = control[2, 0]
+    return control
+
+
 @pytest.mark.parametrize("dim", [2, 4])
 @pytest.mark.parametrize("degree", [1, 2, 3, 5])
 def test_fused_bezier_matches_the_tree_level_by_level(dim, degree, monkeypatch):
@@ -198,10 +209,7 @@ def test_fused_bezier_matches_the_tree_level_by_level(dim, degree, monkeypatch):
 
     rng = np.random.default_rng(10 * dim + degree)
     S = Sphere(dim)
-    centres = S.random_point(rng, (9, 1))
-    spread = rng.uniform(0.01, 0.8)
-    control = S.project(centres + spread * rng.standard_normal((9, degree + 1, dim + 1)))
-    control[2, 1] = control[2, 0]  # a zero-length geodesic: the series branch
+    control = random_control(rng, S, degree)
     segment = rng.integers(0, 8, 700)  # the last segment is never evaluated
     u = rng.uniform(-0.3, 1.3, 700)  # extrapolation too, as the C¹ map does
     cotangent = rng.standard_normal((700, dim + 1))
@@ -224,10 +232,7 @@ def test_fused_velocity_is_the_forward_differential_level_by_level(dim, degree, 
 
     rng = np.random.default_rng(20 * dim + degree)
     S = Sphere(dim)
-    centres = S.random_point(rng, (9, 1))
-    spread = rng.uniform(0.01, 0.8)
-    control = S.project(centres + spread * rng.standard_normal((9, degree + 1, dim + 1)))
-    control[2, 1] = control[2, 0]  # a zero-length geodesic: the series branch
+    control = random_control(rng, S, degree)
     segment = rng.integers(0, 9, 700)
     u = rng.uniform(-0.3, 1.3, 700)
     h = rng.uniform(0.1, 5.0, 700)

@@ -226,6 +226,13 @@ def residual_gradient_kernel(
             g_right[j, i] = ratio * w + uy * unit[j, i] + xy * left[j, i]
 
 
+@inner
+def _tree_frame(scalars, g, b):
+    """Geodesic ``g`` of evaluation ``b`` in the trees of ``tree_level_kernel``:
+    ``(cos d, sin d, d, cos td, sin td)``."""
+    return scalars[0, g, b], scalars[1, g, b], scalars[2, g, b], scalars[3, g, b], scalars[4, g, b]
+
+
 @kernel
 def tree_level_kernel(nodes, below, size, units, scalars, points):  # pragma: no cover
     """One level of De Casteljau trees, for every evaluation at once (``tree_levels``).
@@ -301,11 +308,7 @@ def tree_adjoint_kernel(segment, u, nodes, units, scalars, w, grad):  # pragma: 
             g = node - width
             for b in range(count):
                 tb = u[b]
-                cos_d = scalars[0, g, b]
-                sin_d = scalars[1, g, b]
-                d = scalars[2, g, b]
-                cos_td = scalars[3, g, b]
-                sin_td = scalars[4, g, b]
+                cos_d, sin_d, d, cos_td, sin_td = _tree_frame(scalars, g, b)
                 wu = 0.0
                 wx = 0.0
                 for i in range(n):
@@ -352,11 +355,7 @@ def tree_velocity_kernel(u, nodes, units, scalars, velocity):  # pragma: no cove
             g = node - width
             for b in range(count):
                 t = u[b]
-                cos_d = scalars[0, g, b]
-                sin_d = scalars[1, g, b]
-                d = scalars[2, g, b]
-                cos_td = scalars[3, g, b]
-                sin_td = scalars[4, g, b]
+                cos_d, sin_d, d, cos_td, sin_td = _tree_frame(scalars, g, b)
                 xi_along = 0.0
                 eta_along = 0.0
                 for i in range(n):
