@@ -42,6 +42,14 @@ def test_results_equal_the_local_ones(client, local):
     assert_same(fit_many(S2, TRACKS, client=client, batch_size=3, progress=False), local)
 
 
+def test_curves_only_are_the_local_results_curves(client, local):
+    curves = fit_many(S2, TRACKS, client=client, batch_size=5, progress=False,
+                      return_results="curves")  # fmt: skip
+    for curve, result in zip(curves, local, strict=True):
+        assert type(curve) is casteljau.BezierCurve
+        assert np.array_equal(curve.control_points, result.curve.control_points)
+
+
 def test_scheduler_address(cluster, local):
     results = fit_many(S2, TRACKS[:5], scheduler=cluster.scheduler_address, progress=False)
     assert_same(results, local[:5])

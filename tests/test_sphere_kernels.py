@@ -191,6 +191,16 @@ def test_no_fused_second_differences_with_numba_switched_off():
     assert printed_without_numba(code) == ["False", "None"]
 
 
+def test_no_fused_velocity_with_numba_switched_off():
+    code = (
+        "import numpy as np; from casteljau import Sphere;"
+        "from casteljau.manifolds import _sphere_kernels as k; S = Sphere(2);"
+        "c = S.random_point(np.random.default_rng(0), (3, 4));"
+        "print(k.AVAILABLE, S.fused_velocity(c, np.arange(60) % 3, np.linspace(0, 1, 60)))"
+    )
+    assert printed_without_numba(code) == ["False", "None"]
+
+
 def random_control(rng, S, degree, n_segments=9):
     """Control points of ``n_segments`` random Bézier segments on ``S``, clustered at a
     random spread, with one zero-length geodesic (the kernels' series branch)."""
