@@ -67,8 +67,8 @@ def test_fit_is_not_imported_by_what_it_uses():
 
 def test_importing_casteljau_and_its_command_imports_no_heavy_library():
     # scipy is half of `import casteljau` and numba's start-up a second: the package and its
-    # command import them where they are used, so `casteljau --help`, reading and writing
-    # curves, and the main process of `casteljau fit` (which resamples) do without them
+    # command import them where they are used (a fit imports scipy, a compiled kernel numba,
+    # reading a table pandas), so `import casteljau` and `casteljau --help` do without them
     import subprocess
     import sys
 

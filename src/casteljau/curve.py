@@ -128,20 +128,10 @@ def point_and_velocity(
     ``control`` may stack the segments of many curves).  With the manifold's compiled
     trees (:meth:`~casteljau.manifolds.Manifold.fused_velocity`) the points are bit for
     bit those of :func:`bezier_with_adjoint`."""
-    M = manifold
-    fused = M.fused_velocity(control, segment, u)
-    if fused is not None:
-        return fused[0], M.expand(1.0 / h) * fused[1]
-    level = gather_control(control, segment)
-    velocity = None
-    for _ in range(control.shape[1] - 1):
-        a, b = level[:-1], level[1:]
-        uu = np.broadcast_to(u[None, :], M.batch_shape(a))
-        xi = None if velocity is None else velocity[:-1]
-        eta = None if velocity is None else velocity[1:]
-        velocity = M.differential_geodesic(a, b, uu, xi, eta, rate=np.ones(uu.shape))
-        level = M.geodesic(a, b, uu)
-    return level[0], M.expand(1.0 / h) * velocity[0]
+    at, per_u = manifold.fused_velocity(control, segment, u) or _velocity_by_levels(
+        manifold, control, segment, u
+    )
+    return at, manifold.expand(1.0 / h) * per_u
 
 
 def points_and_velocities(
@@ -151,10 +141,28 @@ def points_and_velocities(
     call), and velocities :math:`dB/dt` as :func:`point_and_velocity`: one pass of the
     manifold's compiled trees when it has them, else the two."""
     fused = manifold.fused_velocity(control, segment, u)
-    if fused is not None:
-        return fused[0], manifold.expand(1.0 / h) * fused[1]
-    points = bezier_with_adjoint(manifold, control, segment, u)[0]
-    return points, point_and_velocity(manifold, control, segment, u, h)[1]
+    if fused is None:
+        points = bezier_with_adjoint(manifold, control, segment, u)[0]
+        fused = points, _velocity_by_levels(manifold, control, segment, u)[1]
+    return fused[0], manifold.expand(1.0 / h) * fused[1]
+
+
+def _velocity_by_levels(
+    manifold: Manifold, control: Array, segment: Array, u: Array
+) -> tuple[Array, Array]:
+    """Points and :math:`dB/du`, level by level through :meth:`Manifold.differential_geodesic`
+    (what :meth:`~casteljau.manifolds.Manifold.fused_velocity` compiles)."""
+    M = manifold
+    level = gather_control(control, segment)
+    velocity = None
+    for _ in range(control.shape[1] - 1):
+        a, b = level[:-1], level[1:]
+        uu = np.broadcast_to(u[None, :], M.batch_shape(a))
+        xi = None if velocity is None else velocity[:-1]
+        eta = None if velocity is None else velocity[1:]
+        velocity = M.differential_geodesic(a, b, uu, xi, eta, rate=np.ones(uu.shape))
+        level = M.geodesic(a, b, uu)
+    return level[0], velocity[0]
 
 
 def gather_control(control: Array, segment: Array) -> Array:
